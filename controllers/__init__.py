@@ -1,0 +1,19 @@
+"""Control laws behind one interface (controllers.base.Controller)."""
+
+from __future__ import annotations
+
+from controllers.base import Controller, Parameter
+from controllers.open_loop import OpenLoop
+from harness.errors import HarnessError
+
+BUILTIN_CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (OpenLoop,)}
+
+
+def make_controller(name: str, params: dict[str, object] | None = None) -> Controller:
+    """A built-in controller by name, its parameters validated against its declaration."""
+    if name not in BUILTIN_CONTROLLERS:
+        raise HarnessError(f"Unknown controller '{name}'; known controllers: {', '.join(BUILTIN_CONTROLLERS)}.")
+    return BUILTIN_CONTROLLERS[name](**(params or {}))
+
+
+__all__ = ["BUILTIN_CONTROLLERS", "Controller", "Parameter", "make_controller"]

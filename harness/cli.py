@@ -1,0 +1,213 @@
+"""The b747-harness command line: points, run, linear.
+
+Every bad input ends in one sentence on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from harness.errors import HarnessError
+
+BACKENDS = ("native",)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one sentence and exit 2, as for every other bad input
+        self.exit(2, f"{self.prog}: error: {message}; see --help.\n")
+
+
+def parse_assignments(items: list[str], option: str) -> dict[str, str]:
+    """NAME=VALUE pairs of a repeatable option, refused when malformed."""
+    result = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise HarnessError(f"{option} '{item}' is malformed; write it as NAME=VALUE.")
+        result[name.strip()] = value.strip()
+    return result
+
+
+def _add_point_options(parser: argparse.ArgumentParser, default: str | None) -> None:
+    parser.add_argument("--point", help=f"named flight point (see 'points'){f'; default {default}' if default else ''}")
+    parser.add_argument("--mach", type=float, help="Mach number of a point inside the data envelope")
+    parser.add_argument("--altitude-ft", type=float, help="altitude (ft) of a point given by --mach")
+    parser.set_defaults(default_point=default)
+
+
+def _resolve_point(args):
+    from harness.flight_points import point_at, point_by_name
+
+    if args.mach is not None or args.altitude_ft is not None:
+        if args.point is not None:
+            raise HarnessError("Give either --point or --mach with --altitude-ft, not both.")
+        if args.mach is None or args.altitude_ft is None:
+            raise HarnessError("--mach and --altitude-ft go together; give both.")
+        return point_at(args.mach, args.altitude_ft)
+    name = args.point or args.default_point
+    if name is None:
+        raise HarnessError("Give a flight point: --point NAME, or --mach M with --altitude-ft H.")
+    return point_by_name(name)
+
+
+def _json_safe(value):
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def cmd_points(args) -> int:
+    from harness.flight_points import THESIS_POINTS, named_points
+
+    points = named_points()
+    if args.json:
+        print(json.dumps({
+            name: {"mach": p.mach, "altitude_ft": p.altitude_ft,
+                   "source": "thesis Table 7.3" if name in THESIS_POINTS else "NASA CR-2144 Table IX-3"}
+            for name, p in points.items()
+        }, indent=2))
+        return 0
+    print(f"{'name':<10} {'Mach':>6} {'altitude_ft':>12}")
+    for name, p in points.items():
+        print(f"{name:<10} {p.mach:>6g} {p.altitude_ft:>12,.0f}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from controllers import make_controller
+    from harness.native import NativeBackend
+    from harness.plotting import plot_result
+    from harness.runner import simulate
+    from harness.scenarios import scenario_by_name
+
+    if args.backend not in BACKENDS:
+        raise HarnessError(f"Unknown backend '{args.backend}'; known backends: {', '.join(BACKENDS)}.")
+    point = _resolve_point(args)
+    scenario = scenario_by_name(args.scenario, parse_assignments(args.scenario_param, "--scenario-param"))
+    controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
+    backend = NativeBackend(dt_s=args.dt_s, equations=args.equations, rudder_variant=args.rudder_variant)
+    result = simulate(backend, controller, scenario, [point], args.duration_s)[0]
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    stem = f"{point.label}_{scenario.name}_{controller.name}_{backend.name}"
+    csv_path = out / f"{stem}.csv"
+    result.data.to_csv(csv_path, index=False)
+    summary = {"status": result.status, "csv": str(csv_path), **result.summary()}
+    if not args.no_plot:
+        summary["png"] = str(plot_result(result, out / f"{stem}.png"))
+    summary_path = out / f"{stem}.json"
+    summary["json"] = str(summary_path)
+    text = json.dumps(_json_safe(summary), indent=2)
+    summary_path.write_text(text + "\n")
+    if args.json:
+        print(text)
+    else:
+        print(f"{scenario.name} at {point.label} with controller {controller.name} on {backend.name}: {result.status}"
+              + (f" at {result.stop['time_s']} s ({result.stop['reason']})" if result.stop else ""))
+        for key, value in result.metrics.items():
+            print(f"  {key:<24} {'-' if value is None else f'{value:.4g}'}")
+        if result.envelope.get("left_at_s") is not None:
+            print(f"  left the data envelope at {result.envelope['left_at_s']:.2f} s")
+        print(f"  wrote {csv_path}" + (f" and {summary['png']}" if "png" in summary else ""))
+    return 0
+
+
+def cmd_linear(args) -> int:
+    from harness.linear import lateral_modes, linearise, longitudinal_modes
+
+    point = _resolve_point(args)
+    longitudinal, lateral = linearise(point, args.equations)
+    report = {
+        "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
+        "equations": args.equations,
+        "longitudinal": longitudinal_modes(longitudinal),
+        "lateral": lateral_modes(lateral),
+        "models": {
+            name: {"states": list(m.states), "inputs": list(m.inputs), "A": m.a.tolist(), "B": m.b.tolist()}
+            for name, m in (("longitudinal", longitudinal), ("lateral", lateral))
+        },
+    }
+    if args.json:
+        print(json.dumps(_json_safe(report), indent=2))
+        return 0
+    print(f"Linear modes at {point.label} (M {point.mach:g}, {point.altitude_ft:,.0f} ft), {args.equations} equations")
+    for group in ("longitudinal", "lateral"):
+        for mode, values in report[group].items():
+            text = ", ".join(f"{k} {v:.4g}" for k, v in values.items())
+            print(f"  {group:<12} {mode:<12} {text}")
+    with np.printoptions(precision=5, suppress=False, linewidth=120):
+        for name, model in (("longitudinal", longitudinal), ("lateral", lateral)):
+            print(f"\n{name} A, states {', '.join(model.states)}:\n{model.a}")
+            print(f"{name} B, inputs {', '.join(model.inputs)}:\n{model.b}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from harness.equations import EQUATION_VARIANTS
+    from harness.native import DEFAULT_DT_S
+
+    parser = _Parser(prog="b747-harness", description="Evaluation harness for nonlinear flight control of the B747.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    points = sub.add_parser("points", help="list the named flight points")
+    points.add_argument("--json", action="store_true", help="print one JSON object")
+    points.set_defaults(func=cmd_points)
+
+    run = sub.add_parser("run", help="run one case and write its time histories")
+    run.add_argument("--backend", default="native", help="plant backend: native (default)")
+    run.add_argument("--controller", default="none", help="controller name (default none)")
+    run.add_argument("--scenario", default="elevator-doublet", help="scenario name (default elevator-doublet)")
+    _add_point_options(run, "cruise")
+    run.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
+    run.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="controller parameter (repeatable)")
+    run.add_argument("--scenario-param", action="append", default=[], metavar="NAME=VALUE",
+                     help="scenario parameter, e.g. amplitude_deg_s=2 (repeatable)")
+    run.add_argument("--equations", default="thesis", choices=EQUATION_VARIANTS,
+                     help="gravity and Euler kinematics: thesis small-angle (6.21)-(6.22) or full (default thesis)")
+    run.add_argument("--rudder-variant", default="thesis", choices=("thesis", "ferreres1999"),
+                     help="rudder actuator numerator: thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
+    run.add_argument("--out", default="runs", help="output folder (default ./runs)")
+    run.add_argument("--no-plot", action="store_true", help="do not write the PNG plot")
+    run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")
+    run.set_defaults(func=cmd_run)
+
+    linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
+    _add_point_options(linear, None)
+    linear.add_argument("--equations", default="thesis", choices=EQUATION_VARIANTS, help="equation variant")
+    linear.add_argument("--json", action="store_true", help="print one JSON object")
+    linear.set_defaults(func=cmd_linear)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except HarnessError as exc:
+        print(f"b747-harness: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into a reader that stopped early, e.g. head
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""The thesis's coupled nonlinear equations of motion, (6.21) and (6.22), batch-first.
+
+State rows (each of shape (N,)): u, v, w perturbations of the body-axis velocity from the reference
+(U = U0 + u, V = v, W = W0 + w, ft/s); p, q, r body rates (rad/s); phi, theta, psi Euler angles
+(rad, theta total, so theta - theta0 is the perturbation); altitude (ft).
+
+Normalised American derivatives (CR-2144, body axes): forces per unit mass, moments per unit
+inertia, lateral moments primed. Zwdot and Mwdot make the w equation implicit; it is solved exactly
+by dividing by (1 - Zwdot). Side force and the primed lateral moments are taken on sideslip
+beta = atan2(V, sqrt(U^2 + W^2)), which linearises to the thesis's v / V_TO.
+
+Two variants of gravity and Euler kinematics:
+
+- ``thesis`` (default), as printed in (6.21)-(6.22): gravity -g(theta - theta0) cos(theta0) in u-dot,
+  -g(theta - theta0) sin(theta0) in w-dot, g phi cos(theta0) + g psi sin(theta0) in v-dot;
+  theta-dot = q, phi-dot = p + r tan(theta0), psi-dot = r / cos(theta0).
+- ``full``: gravity resolved exactly, -g sin(theta) + g sin(theta0), g cos(theta) sin(phi),
+  g cos(theta) cos(phi) - g cos(theta0) (the nominal forces of (6.19) balance trim gravity), and
+  the full Euler kinematics.
+
+Both keep the nonlinear velocity coupling (r v - q w, q u - p v, p w - r u) and the inertia coupling
+of the moment equations, and both integrate altitude exactly:
+h-dot = U sin(theta) - V sin(phi) cos(theta) - W cos(phi) cos(theta).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness.aircraft_data import TABLE_QUANTITIES
+
+EQUATION_VARIANTS = ("thesis", "full")
+STATE_NAMES = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "altitude")
+N_STATES = len(STATE_NAMES)
+_ROW = {name: i for i, name in enumerate(TABLE_QUANTITIES)}
+
+
+@dataclass(frozen=True)
+class ReferenceArrays:
+    """Per-case reference condition and inertia-coupling constants, each of shape (N,)."""
+
+    u0_fps: np.ndarray
+    w0_fps: np.ndarray
+    theta0_rad: np.ndarray
+    cos_theta0: np.ndarray
+    sin_theta0: np.ndarray
+    tan_theta0: np.ndarray
+    # thesis (6.22): p-dot and r-dot coupling, over Gamma = Ix Iz - Ixz^2
+    p_pq: np.ndarray  # Ixz (Ix - Iy + Iz) / Gamma
+    p_qr: np.ndarray  # (Iz (Iy - Iz) - Ixz^2) / Gamma
+    r_pq: np.ndarray  # (Ix (Ix - Iy) + Ixz^2) / Gamma
+    r_qr: np.ndarray  # -Ixz (Ix - Iy + Iz) / Gamma
+    # thesis (6.21): q-dot coupling, ((Iz - Ix) p r + Ixz (r^2 - p^2)) / Iy
+    q_pr: np.ndarray
+    q_rr_pp: np.ndarray
+
+    @classmethod
+    def from_inertias(cls, u0, w0, theta0, ix, iy, iz, ixz) -> "ReferenceArrays":
+        gamma = ix * iz - ixz**2
+        return cls(
+            u0_fps=u0, w0_fps=w0, theta0_rad=theta0,
+            cos_theta0=np.cos(theta0), sin_theta0=np.sin(theta0), tan_theta0=np.tan(theta0),
+            p_pq=ixz * (ix - iy + iz) / gamma,
+            p_qr=(iz * (iy - iz) - ixz**2) / gamma,
+            r_pq=(ix * (ix - iy) + ixz**2) / gamma,
+            r_qr=-ixz * (ix - iy + iz) / gamma,
+            q_pr=(iz - ix) / iy,
+            q_rr_pp=ixz / iy,
+        )
+
+
+def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, variant: str):
+    """Time derivative of the state, the body-axis w-dot (ft/s^2) and the load factor nz (g).
+
+    ``coefficients`` is the (n_quantities, N) lookup of the schedule at the current Mach and
+    altitude; ``surfaces`` the (elevator, aileron, rudder) deflections from trim (rad).
+    """
+    u, v, w, p, q, r, phi, theta, psi, altitude = x
+    c = coefficients
+    de, da, dr = surfaces
+    g = gravity_fps2
+    big_u = ref.u0_fps + u
+    big_w = ref.w0_fps + w
+    beta = np.arctan2(v, np.sqrt(big_u * big_u + big_w * big_w))
+    cos0, sin0 = ref.cos_theta0, ref.sin_theta0
+    sin_theta, cos_theta = np.sin(theta), np.cos(theta)
+    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+
+    if variant == "thesis":
+        g_dtheta = g * (theta - ref.theta0_rad)
+        gx = -g_dtheta * cos0
+        gz = -g_dtheta * sin0
+        gy = g * (phi * cos0 + psi * sin0)
+        phi_dot = p + r * ref.tan_theta0
+        theta_dot = q
+        psi_dot = r / cos0
+    else:
+        gx = -g * (sin_theta - sin0)
+        gz = g * (cos_theta * cos_phi - cos0)
+        gy = g * cos_theta * sin_phi
+        q_sin_r_cos = q * sin_phi + r * cos_phi
+        phi_dot = p + q_sin_r_cos * sin_theta / cos_theta
+        theta_dot = q * cos_phi - r * sin_phi
+        psi_dot = q_sin_r_cos / cos_theta
+
+    # thesis (6.21), w-dot solved for the implicit Zwdot term
+    w_dot = (
+        c[_ROW["Zu"]] * u + c[_ROW["Zw"]] * w + (c[_ROW["Zq"]] + big_u) * q - p * v
+        + c[_ROW["Zde"]] * de + gz
+    ) / (1.0 - c[_ROW["Zwdot"]])
+    u_dot = c[_ROW["Xu"]] * u + c[_ROW["Xw"]] * w + c[_ROW["Xde"]] * de - q * big_w + r * v + gx
+    q_dot = (
+        c[_ROW["Mu"]] * u + c[_ROW["Mw"]] * w + c[_ROW["Mwdot"]] * w_dot + c[_ROW["Mq"]] * q
+        + c[_ROW["Mde"]] * de + ref.q_pr * p * r + ref.q_rr_pp * (r * r - p * p)
+    )
+    # thesis (6.22), with the primed lateral derivatives on beta (6.23)-(6.25)
+    v_dot = c[_ROW["Ybeta"]] * beta + c[_ROW["Yda"]] * da + c[_ROW["Ydr"]] * dr + p * big_w - r * big_u + gy
+    p_dot = (
+        c[_ROW["Lbeta_p"]] * beta + c[_ROW["Lp_p"]] * p + c[_ROW["Lr_p"]] * r
+        + c[_ROW["Lda_p"]] * da + c[_ROW["Ldr_p"]] * dr + ref.p_pq * p * q + ref.p_qr * q * r
+    )
+    r_dot = (
+        c[_ROW["Nbeta_p"]] * beta + c[_ROW["Np_p"]] * p + c[_ROW["Nr_p"]] * r
+        + c[_ROW["Nda_p"]] * da + c[_ROW["Ndr_p"]] * dr + ref.r_pq * p * q + ref.r_qr * q * r
+    )
+    altitude_dot = big_u * sin_theta - (v * sin_phi + big_w * cos_phi) * cos_theta
+    rates = np.array([u_dot, v_dot, w_dot, p_dot, q_dot, r_dot, phi_dot, theta_dot, psi_dot, altitude_dot])
+    # load factor along -z: minus the aerodynamic specific force (nominal -g cos(theta0) plus the
+    # perturbation), over g; 1 at trim
+    z_specific_force = w_dot - big_u * q + p * v - gz - g * cos0
+    return rates, w_dot, -z_specific_force / g

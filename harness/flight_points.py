@@ -1,0 +1,101 @@
+"""Named flight points and the reference (trim) condition at any point of the data envelope."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from harness.aircraft_data import ScheduleTable, default_schedule, load_conditions
+from harness.atmosphere import calibrated_airspeed_kts, isa
+from harness.errors import HarnessError
+from harness.units import G0_FPS2
+
+# Thesis Table 7.3: typical flight points of the four flight phases.
+THESIS_POINTS = {
+    "climb": (0.76, 25000.0),
+    "cruise": (0.85, 36000.0),
+    "descent": (0.5, 20000.0),
+    "approach": (0.25, 8000.0),
+}
+
+
+@dataclass(frozen=True)
+class FlightPoint:
+    mach: float
+    altitude_ft: float
+    name: str = ""
+
+    @property
+    def label(self) -> str:
+        return self.name or f"M{self.mach:g}_{self.altitude_ft:g}ft"
+
+
+def named_points() -> dict[str, FlightPoint]:
+    """The thesis's four points (Table 7.3) followed by the ten CR-2144 conditions FC1..FC10."""
+    points = {name: FlightPoint(m, h, name) for name, (m, h) in THESIS_POINTS.items()}
+    for name, row in load_conditions().iterrows():
+        points[name] = FlightPoint(float(row["mach"]), float(row["altitude_ft"]), name)
+    return points
+
+
+def point_by_name(name: str) -> FlightPoint:
+    points = named_points()
+    if name not in points:
+        raise HarnessError(f"Unknown flight point '{name}'; known points: {', '.join(points)}.")
+    return points[name]
+
+
+def point_at(mach: float, altitude_ft: float, schedule: ScheduleTable | None = None) -> FlightPoint:
+    """A point given by Mach and altitude, refused when it lies outside the data envelope."""
+    schedule = default_schedule() if schedule is None else schedule
+    mach_low, mach_high = schedule.mach_range
+    alt_low, alt_high = schedule.altitude_range_ft
+    if not (math.isfinite(mach) and mach_low <= mach <= mach_high):
+        raise HarnessError(f"Mach {mach:g} is outside the data envelope; accepted: {mach_low:g} to {mach_high:g}.")
+    if not (math.isfinite(altitude_ft) and alt_low <= altitude_ft <= alt_high):
+        raise HarnessError(
+            f"Altitude {altitude_ft:g} ft is outside the data envelope; accepted: {alt_low:g} to {alt_high:g} ft."
+        )
+    return FlightPoint(float(mach), float(altitude_ft))
+
+
+@dataclass(frozen=True)
+class ReferenceCondition:
+    """Trim at a point: ISA, V = M a, gamma = 0, theta0 = alpha0 (body axes, CR-2144 convention)."""
+
+    point: FlightPoint
+    tas_fps: float
+    alpha_rad: float
+    theta_rad: float
+    u_fps: float  # U0 = V cos(alpha0)
+    w_fps: float  # W0 = V sin(alpha0)
+    mass_slug: float
+    Ix_slugft2: float
+    Iy_slugft2: float
+    Iz_slugft2: float
+    Ixz_slugft2: float
+    dynamic_pressure_psf: float
+    vc_kts: float
+
+
+def reference_condition(point: FlightPoint, schedule: ScheduleTable | None = None) -> ReferenceCondition:
+    schedule = default_schedule() if schedule is None else schedule
+    data = schedule.lookup_named(point.mach, point.altitude_ft)
+    air = isa(point.altitude_ft)
+    tas = point.mach * float(air.speed_of_sound_fps)
+    alpha = data["alpha_trim_rad"]
+    return ReferenceCondition(
+        point=point,
+        tas_fps=tas,
+        alpha_rad=alpha,
+        theta_rad=alpha,
+        u_fps=tas * math.cos(alpha),
+        w_fps=tas * math.sin(alpha),
+        mass_slug=data["weight_lb"] / G0_FPS2,
+        Ix_slugft2=data["Ix_slugft2"],
+        Iy_slugft2=data["Iy_slugft2"],
+        Iz_slugft2=data["Iz_slugft2"],
+        Ixz_slugft2=data["Ixz_slugft2"],
+        dynamic_pressure_psf=0.5 * float(air.density_slug_ft3) * tas**2,
+        vc_kts=float(calibrated_airspeed_kts(point.mach, air.pressure_psf)),
+    )

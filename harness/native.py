@@ -1,0 +1,166 @@
+"""The native reference plant: the thesis's derivative model (6.21)-(6.22) with its actuators.
+
+Fixed-step classical RK4 over the rigid-body states; the actuators are discrete (Tustin) and run
+once per step before the integration, as JSBSim's flight-control system runs before its equations
+of motion. The derivatives are looked up once per step at the current Mach and altitude and held
+over the four RK4 stages (JSBSim too evaluates its aerodynamics once per frame); the trim reference
+stays at the initial point; thrust is constant.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from harness.actuators import RUDDER_VARIANTS, ActuatorBank, Surfaces, max_step_s
+from harness.aircraft_data import ScheduleTable, default_schedule
+from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
+from harness.equations import EQUATION_VARIANTS, N_STATES, ReferenceArrays, state_rates
+from harness.errors import HarnessError
+from harness.flight_points import FlightPoint, ReferenceCondition, reference_condition
+from harness.state import State
+
+DEFAULT_DT_S = 0.01
+
+
+def check_step(dt_s: float, specs) -> None:
+    """Refuse a step that is not positive or too coarse to resolve the actuators."""
+    limit = max_step_s(specs)
+    if not (np.isfinite(dt_s) and 0.0 < dt_s <= limit):
+        raise HarnessError(
+            f"Step {dt_s:g} s is not accepted; use a step above 0 and at most {limit:.4f} s "
+            "(the fastest actuator pole times the step must not exceed 1)."
+        )
+
+
+class NativeBackend:
+    """N independent B747 cases in lockstep on numpy arrays (N = 1 is a single run)."""
+
+    name = "native"
+
+    def __init__(
+        self,
+        dt_s: float = DEFAULT_DT_S,
+        equations: str = "thesis",
+        rudder_variant: str = "thesis",
+        schedule: ScheduleTable | None = None,
+    ):
+        if equations not in EQUATION_VARIANTS:
+            raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
+        if rudder_variant not in RUDDER_VARIANTS:
+            raise HarnessError(
+                f"Unknown rudder actuator variant '{rudder_variant}'; accepted: {', '.join(RUDDER_VARIANTS)}."
+            )
+        self.dt_s = float(dt_s)
+        self.equations = equations
+        self.rudder_variant = rudder_variant
+        self.schedule = default_schedule() if schedule is None else schedule
+        self._actuators: ActuatorBank | None = None
+        self._state: State | None = None
+        self._references: list[ReferenceCondition] = []
+
+    def options(self) -> dict:
+        return {"equations": self.equations, "rudder_variant": self.rudder_variant, "dt_s": self.dt_s}
+
+    @property
+    def references(self) -> list[ReferenceCondition]:
+        return self._references
+
+    @property
+    def state(self) -> State:
+        if self._state is None:
+            raise RuntimeError("reset() the backend before reading its state")
+        return self._state
+
+    def reset(self, points: Sequence[FlightPoint]) -> State:
+        if len(points) == 0:
+            raise HarnessError("A batch needs at least one flight point.")
+        refs = [reference_condition(p, self.schedule) for p in points]
+        n = len(refs)
+
+        def column(attr):
+            return np.array([getattr(r, attr) for r in refs])
+
+        self._references = refs
+        self._ref = ReferenceArrays.from_inertias(
+            column("u_fps"), column("w_fps"), column("theta_rad"),
+            column("Ix_slugft2"), column("Iy_slugft2"), column("Iz_slugft2"), column("Ixz_slugft2"),
+        )
+        self._actuators = ActuatorBank(self.dt_s, n, self.rudder_variant)
+        check_step(self.dt_s, self._actuators.specs)
+        zeros = np.zeros(n)
+        self._actuators.reset(Surfaces(zeros, zeros, zeros))
+        self._x = np.zeros((N_STATES, n))
+        self._x[7] = self._ref.theta0_rad
+        self._x[9] = np.array([p.altitude_ft for p in points], dtype=float)
+        self._steps = 0
+        surfaces = Surfaces(zeros, zeros, zeros)
+        air = self._air_data(self._x)
+        _, w_dot, nz = state_rates(
+            self._x, self.schedule.lookup(air[2], self._x[9]), surfaces, self._ref, gravity_fps2(self._x[9]),
+            self.equations,
+        )
+        self._state = self._make_state(air, surfaces, surfaces, w_dot, nz)
+        return self._state
+
+    def step(self, commands: Surfaces) -> State:
+        state = self.state
+        commands = Surfaces(*(np.broadcast_to(np.asarray(c, dtype=float), state.time_s.shape) for c in commands))
+        surfaces = self._actuators.step(commands, state.vc_kts)
+        x = self._x
+        coefficients = self.schedule.lookup(state.mach, state.altitude_ft)
+        g = gravity_fps2(state.altitude_ft)
+        dt, ref, variant = self.dt_s, self._ref, self.equations
+        k1, w_dot, nz = state_rates(x, coefficients, surfaces, ref, g, variant)
+        k2 = state_rates(x + 0.5 * dt * k1, coefficients, surfaces, ref, g, variant)[0]
+        k3 = state_rates(x + 0.5 * dt * k2, coefficients, surfaces, ref, g, variant)[0]
+        k4 = state_rates(x + dt * k3, coefficients, surfaces, ref, g, variant)[0]
+        self._x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        self._steps += 1
+        self._state = self._make_state(self._air_data(self._x), commands, surfaces, w_dot, nz)
+        return self._state
+
+    def _air_data(self, x):
+        """True airspeed (ft/s), speed of sound (ft/s), Mach and calibrated airspeed (kt)."""
+        big_u = self._ref.u0_fps + x[0]
+        big_w = self._ref.w0_fps + x[2]
+        tas = np.sqrt(big_u * big_u + x[1] * x[1] + big_w * big_w)
+        temperature, pressure = temperature_pressure(x[9])
+        mach = tas / speed_of_sound_fps(temperature)
+        return tas, big_u, mach, calibrated_airspeed_kts(mach, pressure), big_w
+
+    def _make_state(self, air, commands: Surfaces, surfaces: Surfaces, w_dot, nz) -> State:
+        tas, big_u, mach, vc, big_w = air
+        x = self._x
+        n = x.shape[1]
+        return State(
+            time_s=np.full(n, self._steps * self.dt_s),
+            u_fps=big_u,
+            v_fps=x[1],
+            w_fps=big_w,
+            u_pert_fps=x[0],
+            w_pert_fps=x[2],
+            p_rad_s=x[3],
+            q_rad_s=x[4],
+            r_rad_s=x[5],
+            phi_rad=x[6],
+            theta_rad=x[7],
+            psi_rad=x[8],
+            theta_pert_rad=x[7] - self._ref.theta0_rad,
+            altitude_ft=x[9],
+            tas_fps=tas,
+            mach=mach,
+            vc_kts=vc,
+            alpha_rad=np.arctan2(big_w, big_u),
+            beta_rad=np.arctan2(x[1], np.sqrt(big_u * big_u + big_w * big_w)),
+            wdot_fps2=w_dot,
+            nz_g=nz,
+            elevator_cmd_rad=commands.elevator_rad,
+            aileron_cmd_rad=commands.aileron_rad,
+            rudder_cmd_rad=commands.rudder_rad,
+            elevator_rad=surfaces.elevator_rad,
+            aileron_rad=surfaces.aileron_rad,
+            rudder_rad=surfaces.rudder_rad,
+            rudder_limit_rad=self._actuators.rudder_limit(vc),
+        )

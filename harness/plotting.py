@@ -1,0 +1,59 @@
+"""A PNG of one run's main signals: rates against commands, attitude, air data, surfaces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (backend chosen first, for machines with no screen)
+import numpy as np  # noqa: E402
+
+from harness.runner import Result  # noqa: E402
+
+_DEG = 180.0 / np.pi
+
+
+def plot_result(result: Result, path: Path) -> Path:
+    data = result.data
+    t = data["time_s"]
+    meta = result.metadata
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
+    panels = [
+        ("body rates (deg/s)", [("p_rad_s", "p_cmd_rad_s"), ("q_rad_s", "q_cmd_rad_s"), ("r_rad_s", "r_cmd_rad_s")]),
+        ("surfaces (deg)", [("elevator_rad", "elevator_cmd_rad"), ("aileron_rad", "aileron_cmd_rad"),
+                            ("rudder_rad", "rudder_cmd_rad")]),
+        ("attitude (deg)", [("theta_pert_rad", None), ("phi_rad", None), ("psi_rad", None)]),
+        ("air-flow angles (deg)", [("alpha_rad", None), ("beta_rad", None)]),
+    ]
+    for ax, (title, signals) in zip(axes.flat, panels):
+        for signal, command in signals:
+            (line,) = ax.plot(t, data[signal] * _DEG, label=signal.rsplit("_rad", 1)[0])
+            if command is not None and np.any(data[command] != 0):
+                ax.plot(t, data[command] * _DEG, "--", color=line.get_color(), label=f"{command.rsplit('_rad', 1)[0]}")
+        ax.set_title(title)
+        ax.legend(fontsize="small", loc="best")
+        ax.grid(True, alpha=0.3)
+    ax_mach = axes[2, 0]
+    ax_mach.plot(t, data["mach"], label="Mach")
+    ax_mach.set_title("Mach")
+    ax_mach.grid(True, alpha=0.3)
+    ax_alt = axes[2, 1]
+    ax_alt.plot(t, data["altitude_ft"], label="altitude")
+    ax_alt.set_title("altitude (ft)")
+    ax_alt.grid(True, alpha=0.3)
+    for ax in axes.flat:
+        ax.ticklabel_format(axis="y", useOffset=False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    point = meta["point"]
+    fig.suptitle(
+        f"{meta['scenario']['name']} - controller {meta['controller']['name']} - "
+        f"{point['name'] or 'point'} (M {point['mach']:g}, {point['altitude_ft']:g} ft) - "
+        f"{meta['backend']['name']} - status {result.status}"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -1,0 +1,228 @@
+"""The closed loop: scenario -> controller -> backend, for N cases in lockstep, into Results.
+
+One loop, Gymnasium style: at each step t_k the scenario gives the command, the controller turns
+state and command into surface commands, the backend steps. Every case is watched: a case whose
+state leaves physical bounds or turns non-finite stops as ``diverged``, one whose controller
+returns a non-finite command stops as ``nonfinite-command``; its data up to the stop is kept and
+the other cases go on. Leaving the data envelope does not stop a run (the tables clamp, as
+JSBSim's do): the Result records when and how far.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import platform
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Sequence
+
+import numpy as np
+import pandas as pd
+
+from controllers.base import Controller
+from harness.actuators import Surfaces, actuator_specs
+from harness.aircraft_data import default_schedule
+from harness.backend import Backend
+from harness.errors import HarnessError
+from harness.flight_points import FlightPoint
+from harness.metrics import METRIC_KEYS, step_metrics
+from harness.scenarios import Scenario
+from harness.state import COMMAND_FIELDS, STATE_FIELDS
+from harness.units import RAD_PER_DEG
+
+# Physical bounds beyond which a case is called diverged: |value| <= bound, or low <= value <= high.
+DIVERGENCE_BOUNDS = {
+    "alpha_rad": 45.0 * RAD_PER_DEG,
+    "beta_rad": 45.0 * RAD_PER_DEG,
+    "theta_rad": 85.0 * RAD_PER_DEG,
+    "phi_rad": 180.0 * RAD_PER_DEG,
+    "p_rad_s": 3.0,
+    "q_rad_s": 3.0,
+    "r_rad_s": 3.0,
+    "tas_fps": (50.0, 2000.0),
+    "altitude_ft": (-1000.0, 100000.0),
+}
+MAX_DURATION_S = 3600.0
+
+
+@dataclass
+class Result:
+    """One case: its time histories, what produced them, and how the run ended."""
+
+    data: pd.DataFrame
+    metadata: dict
+    status: str = "ok"  # "ok" | "diverged" | "nonfinite-command"
+    stop: dict | None = None  # {"time_s": .., "reason": ..} when the run stopped early
+    envelope: dict = field(default_factory=dict)
+    metrics: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {
+            "status": self.status,
+            "stop": self.stop,
+            "envelope": self.envelope,
+            "metrics": self.metrics,
+            "metadata": self.metadata,
+        }
+
+
+def package_versions() -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for package in ("b747-harness", "numpy", "scipy", "pandas"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return versions
+
+
+def check_duration(duration_s: float) -> None:
+    if not (np.isfinite(duration_s) and 0.0 < duration_s <= MAX_DURATION_S):
+        raise HarnessError(
+            f"Duration {duration_s:g} s is not accepted; use more than 0 and at most {MAX_DURATION_S:g} s."
+        )
+
+
+def _out_of_bounds(name: str, array: np.ndarray) -> np.ndarray:
+    """True where a value is non-finite or beyond its physical bound."""
+    bound = DIVERGENCE_BOUNDS.get(name)
+    with np.errstate(invalid="ignore"):
+        if bound is None:
+            return ~np.isfinite(array)
+        if isinstance(bound, tuple):
+            return ~((array >= bound[0]) & (array <= bound[1]))
+        return ~(np.abs(array) <= bound)
+
+
+# Fields watched for divergence: the bounded ones and the velocities (a non-finite value anywhere
+# in the state reaches these within one step).
+_WATCHED = (*DIVERGENCE_BOUNDS, "u_fps", "v_fps", "w_fps")
+
+
+def _divergences(state, alive: np.ndarray) -> list[tuple[int, str]]:
+    """(case, reason) for every live case whose state is non-finite or out of bounds."""
+    flags = {name: _out_of_bounds(name, getattr(state, name)) for name in _WATCHED}
+    found: dict[int, str] = {}
+    for name, flag in flags.items():
+        for i in np.nonzero(flag & alive)[0]:
+            value = getattr(state, name)[i]
+            reason = (f"{name} is not finite" if not np.isfinite(value)
+                      else f"{name} = {value:.6g} is beyond the physical bound {DIVERGENCE_BOUNDS[name]}")
+            found.setdefault(int(i), reason)
+    return sorted(found.items())
+
+
+def simulate(
+    backend: Backend,
+    controller: Controller,
+    scenario: Scenario,
+    points: Sequence[FlightPoint],
+    duration_s: float | None = None,
+    seed: int | None = None,
+) -> list[Result]:
+    """Run the scenario at every point (one case each, in lockstep) and return one Result per case."""
+    duration_s = scenario.duration_s if duration_s is None else float(duration_s)
+    check_duration(duration_s)
+    state = backend.reset(points)
+    dt = backend.dt_s
+    controller.reset(state, dt)
+    n_cases = state.n_cases
+    n_steps = int(round(duration_s / dt))
+    record = {name: np.full((n_steps + 1, n_cases), np.nan) for name in STATE_FIELDS}
+    commands = {name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS}
+    alive = np.ones(n_cases, dtype=bool)
+    last_row = np.full(n_cases, n_steps)
+    stops: list[dict | None] = [None] * n_cases
+    statuses = ["ok"] * n_cases
+
+    def stop(case: int, k: int, status: str, reason: str) -> None:
+        alive[case] = False
+        last_row[case] = k
+        statuses[case] = status
+        stops[case] = {"time_s": round(k * dt, 10), "reason": reason}
+
+    for k in range(n_steps + 1):
+        for case, reason in _divergences(state, alive):
+            stop(case, k, "diverged", reason)
+        for name in STATE_FIELDS:
+            record[name][k] = getattr(state, name)
+        t = k * dt
+        command = scenario.command(t)
+        for name in COMMAND_FIELDS:
+            commands[name][k] = getattr(command, name)
+        if k == n_steps or not alive.any():
+            break
+        surfaces = controller.update(t, state, command)
+        surfaces = Surfaces(*(np.broadcast_to(np.asarray(s, dtype=float), (n_cases,)) for s in surfaces))
+        finite = np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad) & np.isfinite(surfaces.rudder_rad)
+        for case in np.nonzero(alive & ~finite)[0]:
+            stop(int(case), k, "nonfinite-command", f"controller '{controller.name}' returned a non-finite surface command")
+        # stopped cases are held at zero command; their numbers no longer matter
+        surfaces = Surfaces(*(np.where(alive, s, 0.0) for s in surfaces))
+        quiet = np.errstate(all="ignore") if not alive.all() else contextlib.nullcontext()
+        with quiet:
+            state = backend.step(surfaces)
+
+    return [
+        _case_result(i, record, commands, last_row[i], statuses[i], stops[i], backend, controller, scenario,
+                     points[i], duration_s, seed)
+        for i in range(n_cases)
+    ]
+
+
+def _envelope(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> dict:
+    schedule = default_schedule()
+    (m_lo, m_hi), (h_lo, h_hi) = schedule.mach_range, schedule.altitude_range_ft
+    mach_out = np.maximum(m_lo - mach, mach - m_hi)
+    alt_out = np.maximum(h_lo - altitude_ft, altitude_ft - h_hi)
+    outside = np.nonzero((mach_out > 0) | (alt_out > 0))[0]
+    return {
+        "left_at_s": float(time_s[outside[0]]) if len(outside) else None,
+        "time_outside_s": float(len(outside) * (time_s[1] - time_s[0])) if len(outside) and len(time_s) > 1 else 0.0,
+        "max_mach_outside": float(max(0.0, mach_out.max())) if len(mach) else 0.0,
+        "max_altitude_outside_ft": float(max(0.0, alt_out.max())) if len(mach) else 0.0,
+    }
+
+
+def _case_result(i, record, commands, last_row, status, stop, backend, controller, scenario, point,
+                 duration_s, seed) -> Result:
+    rows = slice(0, last_row + 1)
+    data = pd.DataFrame({name: record[name][rows, i] for name in STATE_FIELDS})
+    for name in COMMAND_FIELDS:
+        data[name] = commands[name][rows]
+    ref = backend.references[i]
+    metadata = {
+        "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
+        "reference": {
+            "tas_fps": ref.tas_fps, "alpha_rad": ref.alpha_rad, "theta_rad": ref.theta_rad,
+            "u_fps": ref.u_fps, "w_fps": ref.w_fps, "mass_slug": ref.mass_slug, "vc_kts": ref.vc_kts,
+        },
+        "backend": {"name": backend.name, **backend.options()},
+        "controller": {"name": controller.name, "params": dict(controller.params)},
+        "scenario": {"name": scenario.name, "params": dict(scenario.params)},
+        "dt_s": backend.dt_s,
+        "duration_s": duration_s,
+        "seed": seed,
+        "versions": package_versions(),
+    }
+    mach, altitude_ft = data["mach"].to_numpy(), data["altitude_ft"].to_numpy()
+    finite = np.isfinite(mach) & np.isfinite(altitude_ft)
+    envelope = _envelope(mach[finite], altitude_ft[finite], data["time_s"].to_numpy()[finite])
+    return Result(data=data, metadata=metadata, status=status, stop=stop, envelope=envelope,
+                  metrics=result_metrics(data, scenario, duration_s))
+
+
+def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float) -> dict:
+    """The step metrics of the scenario's tracked response (all None where nothing is tracked)."""
+    window = scenario.metric_window_s(duration_s)
+    tracking = scenario.tracking
+    if window is None or tracking is None or len(data) < 3:
+        return dict.fromkeys(METRIC_KEYS)
+    return step_metrics(
+        data["time_s"].to_numpy(),
+        data[tracking.signal].to_numpy(),
+        data[tracking.command].to_numpy(),
+        window,
+        data[f"{tracking.surface}_rad"].to_numpy(),
+        actuator_specs()[tracking.surface].rate_limit_rad_s,
+    )

@@ -1,0 +1,149 @@
+"""Scenarios: what is commanded over time, and which response the metrics grade.
+
+Every scenario is one of four shapes on one channel of ``Command``: hold (nothing), a step, a
+pulse (the thesis's "impulse": 1 deg/s for 5 s, chapter 8) or a doublet (+A for half a period, then
+-A). Rate commands (``q``, ``p``, ``r``) are tracked by closed-loop controllers; doublets are
+open-loop surface inputs. Amplitudes and timings are parameters; the step and pulse amplitudes
+and the pulse width are the thesis's, the start times, doublet amplitudes and durations are ours.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import NamedTuple
+
+from harness.errors import HarnessError
+from harness.state import Command
+from harness.units import RAD_PER_DEG
+
+
+class Tracking(NamedTuple):
+    """The response a scenario grades: signal (State field), its command, and the surface moving it."""
+
+    signal: str
+    command: str
+    surface: str
+
+
+# Timing parameters: lowest accepted value and whether it is excluded. Amplitudes take any finite value.
+_TIMING_BOUNDS = {"start_s": (0.0, False), "width_s": (0.0, True), "half_period_s": (0.0, True)}
+
+_RATE_TRACKING = {
+    "q_cmd_rad_s": Tracking("q_rad_s", "q_cmd_rad_s", "elevator"),
+    "p_cmd_rad_s": Tracking("p_rad_s", "p_cmd_rad_s", "aileron"),
+    "r_cmd_rad_s": Tracking("r_rad_s", "r_cmd_rad_s", "rudder"),
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    shape: str  # "hold" | "step" | "pulse" | "doublet"
+    channel: str  # a Command field ("" for hold)
+    duration_s: float
+    params: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def tracking(self) -> Tracking | None:
+        return _RATE_TRACKING.get(self.channel) if self.shape in ("step", "pulse") else None
+
+    def with_params(self, overrides: dict[str, object]) -> "Scenario":
+        """A copy with some parameters set; unknown names and non-numeric values are refused."""
+        params = dict(self.params)
+        for name, value in overrides.items():
+            if name not in params:
+                accepted = ", ".join(params) or "none"
+                raise HarnessError(
+                    f"Scenario '{self.name}' has no parameter '{name}'; accepted: {accepted}."
+                )
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise HarnessError(
+                    f"Scenario parameter {name}={value!r} is not a number."
+                ) from None
+            lowest, strict = _TIMING_BOUNDS.get(name, (-math.inf, False))
+            if not math.isfinite(number) or number < lowest or (strict and number == lowest):
+                accepted = "a finite number" if lowest == -math.inf else f"a number {'>' if strict else '>='} {lowest:g}"
+                raise HarnessError(f"Scenario parameter {name}={value} is not accepted; use {accepted}.")
+            params[name] = number
+        return replace(self, params=params)
+
+    def _amplitude_rad(self) -> float:
+        if "amplitude_deg_s" in self.params:
+            return self.params["amplitude_deg_s"] * RAD_PER_DEG
+        return self.params.get("amplitude_deg", 0.0) * RAD_PER_DEG
+
+    def value_at(self, t_s: float) -> float:
+        """The commanded value on the scenario's channel (rad or rad/s) at time t."""
+        p = self.params
+        if self.shape == "hold":
+            return 0.0
+        start = p["start_s"]
+        if self.shape == "step":
+            return self._amplitude_rad() if t_s >= start else 0.0
+        if self.shape == "pulse":
+            return self._amplitude_rad() if start <= t_s < start + p["width_s"] else 0.0
+        half = p["half_period_s"]
+        if start <= t_s < start + half:
+            return self._amplitude_rad()
+        if start + half <= t_s < start + 2 * half:
+            return -self._amplitude_rad()
+        return 0.0
+
+    def command(self, t_s: float) -> Command:
+        if self.shape == "hold":
+            return Command()
+        return Command(**{self.channel: self.value_at(t_s)})
+
+    def metric_window_s(self, duration_s: float) -> tuple[float, float] | None:
+        """The interval over which the tracked response is graded (None if nothing is tracked)."""
+        if self.tracking is None:
+            return None
+        start = self.params["start_s"]
+        end = start + self.params["width_s"] if self.shape == "pulse" else duration_s
+        return start, min(end, duration_s)
+
+
+SCENARIOS = {
+    s.name: s
+    for s in (
+        Scenario("trim-hold", "all inputs zero: the trim must hold", "hold", "", 60.0),
+        Scenario(
+            "elevator-doublet", "open-loop elevator doublet", "doublet", "elevator_input_rad", 30.0,
+            {"amplitude_deg": 1.0, "start_s": 1.0, "half_period_s": 1.0},
+        ),
+        Scenario(
+            "aileron-doublet", "open-loop aileron doublet", "doublet", "aileron_input_rad", 30.0,
+            {"amplitude_deg": 2.0, "start_s": 1.0, "half_period_s": 1.0},
+        ),
+        Scenario(
+            "rudder-doublet", "open-loop rudder doublet", "doublet", "rudder_input_rad", 30.0,
+            {"amplitude_deg": 2.0, "start_s": 1.0, "half_period_s": 1.0},
+        ),
+        Scenario(
+            "q-step", "pitch-rate step command (thesis: 1 deg/s)", "step", "q_cmd_rad_s", 30.0,
+            {"amplitude_deg_s": 1.0, "start_s": 1.0},
+        ),
+        Scenario(
+            "q-pulse", "pitch-rate pulse, the thesis's 'impulse' (1 deg/s for 5 s)", "pulse", "q_cmd_rad_s", 20.0,
+            {"amplitude_deg_s": 1.0, "start_s": 1.0, "width_s": 5.0},
+        ),
+        Scenario(
+            "p-step", "roll-rate step command (thesis: 1 deg/s)", "step", "p_cmd_rad_s", 30.0,
+            {"amplitude_deg_s": 1.0, "start_s": 1.0},
+        ),
+        Scenario(
+            "r-step", "yaw-rate step command (thesis: 1 deg/s)", "step", "r_cmd_rad_s", 30.0,
+            {"amplitude_deg_s": 1.0, "start_s": 1.0},
+        ),
+    )
+}
+
+
+def scenario_by_name(name: str, overrides: dict[str, object] | None = None) -> Scenario:
+    if name not in SCENARIOS:
+        raise HarnessError(f"Unknown scenario '{name}'; known scenarios: {', '.join(SCENARIOS)}.")
+    return SCENARIOS[name].with_params(overrides or {})
