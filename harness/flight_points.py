@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from harness.aircraft_data import ScheduleTable, default_schedule, load_conditions
 from harness.atmosphere import calibrated_airspeed_kts, isa
 from harness.errors import HarnessError
@@ -78,24 +80,34 @@ class ReferenceCondition:
     vc_kts: float
 
 
-def reference_condition(point: FlightPoint, schedule: ScheduleTable | None = None) -> ReferenceCondition:
+def reference_conditions(points: list[FlightPoint], schedule: ScheduleTable | None = None) -> list[ReferenceCondition]:
+    """The trim at each point, computed for all points at once (one table lookup for the batch)."""
     schedule = default_schedule() if schedule is None else schedule
-    data = schedule.lookup_named(point.mach, point.altitude_ft)
-    air = isa(point.altitude_ft)
-    tas = point.mach * float(air.speed_of_sound_fps)
+    mach = np.array([p.mach for p in points], dtype=float)
+    altitude_ft = np.array([p.altitude_ft for p in points], dtype=float)
+    data = dict(zip(schedule.quantities, schedule.lookup(mach, altitude_ft)))
+    air = isa(altitude_ft)
+    tas = mach * air.speed_of_sound_fps
     alpha = data["alpha_trim_rad"]
-    return ReferenceCondition(
-        point=point,
-        tas_fps=tas,
-        alpha_rad=alpha,
-        theta_rad=alpha,
-        u_fps=tas * math.cos(alpha),
-        w_fps=tas * math.sin(alpha),
-        mass_slug=data["weight_lb"] / G0_FPS2,
-        Ix_slugft2=data["Ix_slugft2"],
-        Iy_slugft2=data["Iy_slugft2"],
-        Iz_slugft2=data["Iz_slugft2"],
-        Ixz_slugft2=data["Ixz_slugft2"],
-        dynamic_pressure_psf=0.5 * float(air.density_slug_ft3) * tas**2,
-        vc_kts=float(calibrated_airspeed_kts(point.mach, air.pressure_psf)),
-    )
+    columns = {
+        "tas_fps": tas,
+        "alpha_rad": alpha,
+        "theta_rad": alpha,
+        "u_fps": tas * np.cos(alpha),
+        "w_fps": tas * np.sin(alpha),
+        "mass_slug": data["weight_lb"] / G0_FPS2,
+        "Ix_slugft2": data["Ix_slugft2"],
+        "Iy_slugft2": data["Iy_slugft2"],
+        "Iz_slugft2": data["Iz_slugft2"],
+        "Ixz_slugft2": data["Ixz_slugft2"],
+        "dynamic_pressure_psf": 0.5 * air.density_slug_ft3 * tas**2,
+        "vc_kts": calibrated_airspeed_kts(mach, air.pressure_psf),
+    }
+    return [
+        ReferenceCondition(point=point, **{name: float(values[i]) for name, values in columns.items()})
+        for i, point in enumerate(points)
+    ]
+
+
+def reference_condition(point: FlightPoint, schedule: ScheduleTable | None = None) -> ReferenceCondition:
+    return reference_conditions([point], schedule)[0]

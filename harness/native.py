@@ -13,13 +13,13 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.actuators import RUDDER_VARIANTS, ActuatorBank, Surfaces, max_step_s
+from harness.actuators import ActuatorBank, Surfaces, actuator_specs, max_step_s
 from harness.aircraft_data import ScheduleTable, default_schedule
 from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
 from harness.equations import EQUATION_VARIANTS, N_STATES, ReferenceArrays, state_rates
 from harness.errors import HarnessError
-from harness.flight_points import FlightPoint, ReferenceCondition, reference_condition
-from harness.state import State
+from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
+from harness.state import State, sample_time_s
 
 DEFAULT_DT_S = 0.01
 
@@ -48,10 +48,7 @@ class NativeBackend:
     ):
         if equations not in EQUATION_VARIANTS:
             raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
-        if rudder_variant not in RUDDER_VARIANTS:
-            raise HarnessError(
-                f"Unknown rudder actuator variant '{rudder_variant}'; accepted: {', '.join(RUDDER_VARIANTS)}."
-            )
+        check_step(float(dt_s), actuator_specs(rudder_variant))
         self.dt_s = float(dt_s)
         self.equations = equations
         self.rudder_variant = rudder_variant
@@ -76,7 +73,7 @@ class NativeBackend:
     def reset(self, points: Sequence[FlightPoint]) -> State:
         if len(points) == 0:
             raise HarnessError("A batch needs at least one flight point.")
-        refs = [reference_condition(p, self.schedule) for p in points]
+        refs = reference_conditions(list(points), self.schedule)
         n = len(refs)
 
         def column(attr):
@@ -88,7 +85,6 @@ class NativeBackend:
             column("Ix_slugft2"), column("Iy_slugft2"), column("Iz_slugft2"), column("Ixz_slugft2"),
         )
         self._actuators = ActuatorBank(self.dt_s, n, self.rudder_variant)
-        check_step(self.dt_s, self._actuators.specs)
         zeros = np.zeros(n)
         self._actuators.reset(Surfaces(zeros, zeros, zeros))
         self._x = np.zeros((N_STATES, n))
@@ -135,7 +131,7 @@ class NativeBackend:
         x = self._x
         n = x.shape[1]
         return State(
-            time_s=np.full(n, self._steps * self.dt_s),
+            time_s=np.full(n, sample_time_s(self._steps, self.dt_s)),
             u_fps=big_u,
             v_fps=x[1],
             w_fps=big_w,

@@ -27,7 +27,7 @@ from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
 from harness.metrics import METRIC_KEYS, step_metrics
 from harness.scenarios import Scenario
-from harness.state import COMMAND_FIELDS, STATE_FIELDS
+from harness.state import COMMAND_FIELDS, STATE_FIELDS, sample_time_s
 from harness.units import RAD_PER_DEG
 
 # Physical bounds beyond which a case is called diverged: |value| <= bound, or low <= value <= high.
@@ -139,14 +139,14 @@ def simulate(
         alive[case] = False
         last_row[case] = k
         statuses[case] = status
-        stops[case] = {"time_s": round(k * dt, 10), "reason": reason}
+        stops[case] = {"time_s": sample_time_s(k, dt), "reason": reason}
 
     for k in range(n_steps + 1):
         for case, reason in _divergences(state, alive):
             stop(case, k, "diverged", reason)
         for name in STATE_FIELDS:
             record[name][k] = getattr(state, name)
-        t = k * dt
+        t = sample_time_s(k, dt)
         command = scenario.command(t)
         for name in COMMAND_FIELDS:
             commands[name][k] = getattr(command, name)

@@ -7,6 +7,11 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 
+def sample_time_s(k: int, dt_s: float) -> float:
+    """Time of sample k, rounded to the nanosecond so that 190 * 0.01 is 1.9."""
+    return round(k * dt_s, 9)
+
+
 @dataclass(frozen=True)
 class State:
     """The aircraft state of N cases, each field an array of shape (N,), units in the names.

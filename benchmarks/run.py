@@ -1,0 +1,97 @@
+"""Speed of the native plant, as figures and as ratios measured in the same run.
+
+    python benchmarks/run.py [--json] [--seconds S]
+
+- native_single_steps_per_s: one case, backend.step in a bare loop;
+- native_batch_aircraft_steps_per_s: 1,000 cases in lockstep (steps x cases per second);
+- batch_vs_single_ratio: how much more aircraft-steps per second the batch gives;
+- runner_vs_bare_ratio: wall time of the full closed loop (scenario, controller 'none', recording,
+  divergence watch) over the bare backend loop, same case, same steps.
+Each figure is the best of three repetitions of at least --seconds of work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from controllers import make_controller  # noqa: E402
+from harness.actuators import Surfaces  # noqa: E402
+from harness.flight_points import point_by_name  # noqa: E402
+from harness.native import NativeBackend  # noqa: E402
+from harness.runner import simulate  # noqa: E402
+from harness.scenarios import scenario_by_name  # noqa: E402
+
+
+def _best_of_three(work, seconds: float) -> float:
+    """Best wall time per call of work(), each repetition looping for at least `seconds`."""
+    best = float("inf")
+    for _ in range(3):
+        calls, start = 0, time.perf_counter()
+        while True:
+            work()
+            calls += 1
+            elapsed = time.perf_counter() - start
+            if elapsed >= seconds:
+                break
+        best = min(best, elapsed / calls)
+    return best
+
+
+def bare_steps(n_cases: int, n_steps: int):
+    """n_steps of backend.step on n_cases at four flight points (reset once, outside the timing)."""
+    backend = NativeBackend()
+    names = ("climb", "cruise", "descent", "approach")
+    backend.reset([point_by_name(names[i % 4]) for i in range(n_cases)])
+    commands = Surfaces(np.full(n_cases, 0.001), np.full(n_cases, 0.001), np.zeros(n_cases))
+
+    def work():
+        for _ in range(n_steps):
+            backend.step(commands)
+
+    return work
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--seconds", type=float, default=2.0, help="minimum work per repetition")
+    args = parser.parse_args()
+
+    single_steps, batch_cases, batch_steps = 500, 1000, 50
+    single_s = _best_of_three(bare_steps(1, single_steps), args.seconds)
+    batch_s = _best_of_three(bare_steps(batch_cases, batch_steps), args.seconds)
+    scenario = scenario_by_name("elevator-doublet")
+    duration_s = single_steps * 0.01
+    runner_s = _best_of_three(
+        lambda: simulate(NativeBackend(), make_controller("none"), scenario, [point_by_name("cruise")], duration_s),
+        args.seconds,
+    )
+    figures = {
+        "native_single_steps_per_s": single_steps / single_s,
+        "native_batch_aircraft_steps_per_s": batch_cases * batch_steps / batch_s,
+        "batch_cases": batch_cases,
+        "batch_vs_single_ratio": (batch_cases * batch_steps / batch_s) / (single_steps / single_s),
+        "runner_vs_bare_ratio": runner_s / single_s,
+        "dt_s": 0.01,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        for key, value in figures.items():
+            print(f"{key:<36} {value:,.4g}" if isinstance(value, float) else f"{key:<36} {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

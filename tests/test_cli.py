@@ -1,0 +1,136 @@
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run_cli(capsys, *args):
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_points_json(capsys):
+    code, out, _ = run_cli(capsys, "points", "--json")
+    points = json.loads(out)
+    assert code == 0
+    assert points["cruise"]["mach"] == 0.85 and points["cruise"]["altitude_ft"] == 36000
+    assert points["approach"] == {"mach": 0.25, "altitude_ft": 8000.0, "source": "thesis Table 7.3"}
+    assert [f"FC{i}" for i in range(1, 11)] == [k for k in points if k.startswith("FC")]
+
+
+def test_run_json_writes_csv_and_plot(capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "run", "--backend", "native", "--controller", "none", "--scenario", "q-step",
+                           "--point", "descent", "--duration-s", "3", "--out", str(tmp_path), "--json")
+    assert code == 0
+    summary = json.loads(out)
+    assert summary["status"] == "ok"
+    assert set(summary["metrics"]) == {"delay_time_s", "rise_time_s", "peak_time_s", "settling_time_5pct_s",
+                                       "settling_time_2pct_s", "overshoot_pct", "steady_state_error_pct",
+                                       "control_activity_pct"}
+    data = pd.read_csv(summary["csv"])
+    assert data["time_s"].iloc[-1] == pytest.approx(3.0)
+    assert {"q_cmd_rad_s", "q_rad_s", "mach", "elevator_rad"} <= set(data.columns)
+    assert Path(summary["png"]).stat().st_size > 10_000
+    assert json.loads(Path(summary["json"]).read_text())["metadata"]["point"]["name"] == "descent"
+
+
+def test_run_by_mach_and_altitude_with_params(capsys, tmp_path):
+    code, out, _ = run_cli(capsys, "run", "--mach", "0.6", "--altitude-ft", "30000", "--scenario", "rudder-doublet",
+                           "--scenario-param", "amplitude_deg=1", "--duration-s", "2", "--dt-s", "0.005",
+                           "--equations", "full", "--no-plot", "--out", str(tmp_path), "--json")
+    summary = json.loads(out)
+    assert code == 0 and "png" not in summary
+    assert summary["metadata"]["backend"] == {"name": "native", "equations": "full", "rudder_variant": "thesis",
+                                              "dt_s": 0.005}
+    assert summary["metadata"]["scenario"]["params"]["amplitude_deg"] == 1.0
+
+
+def test_linear_json_contract(capsys):
+    code, out, _ = run_cli(capsys, "linear", "--point", "FC8", "--json")
+    report = json.loads(out)
+    assert code == 0
+    assert report["longitudinal"]["short_period"]["zeta"] == pytest.approx(0.356, abs=0.001)
+    assert set(report["longitudinal"]) == {"short_period", "phugoid"}
+    assert {"dutch_roll", "roll", "spiral"} <= set(report["lateral"])
+    assert set(report["lateral"]["dutch_roll"]) == {"zeta", "omega_rad_s"}
+    assert "eigenvalue_1_s" in report["lateral"]["roll"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["run", "--point", "cruze"], "Unknown flight point 'cruze'; known points: climb, cruise, descent, approach, FC1"),
+    (["run", "--scenario", "q-stp"], "Unknown scenario 'q-stp'; known scenarios: trim-hold"),
+    (["run", "--controller", "ndi"], "Unknown controller 'ndi'; known controllers: none"),
+    (["run", "--backend", "xplane"], "Unknown backend 'xplane'; known backends: native"),
+    (["run", "--mach", "0.95", "--altitude-ft", "30000"], "Mach 0.95 is outside the data envelope; accepted: 0.198 to 0.9"),
+    (["run", "--mach", "0.5", "--altitude-ft", "45000"], "Altitude 45000 ft is outside the data envelope; accepted: 0 to 40000 ft"),
+    (["run", "--mach", "0.5"], "--mach and --altitude-ft go together"),
+    (["run", "--point", "cruise", "--mach", "0.5", "--altitude-ft", "1000"], "either --point or --mach"),
+    (["run", "--dt-s", "0"], "Step 0 s is not accepted; use a step above 0 and at most 0.0195 s"),
+    (["run", "--dt-s", "0.05"], "Step 0.05 s is not accepted"),
+    (["run", "--duration-s", "-1"], "Duration -1 s is not accepted; use more than 0"),
+    (["run", "--param", "Kp"], "--param 'Kp' is malformed; write it as NAME=VALUE"),
+    (["run", "--param", "Kp=3"], "Controller 'none' has no parameter 'Kp'; accepted: none"),
+    (["run", "--scenario-param", "width_s=2"], "Scenario 'elevator-doublet' has no parameter 'width_s'"),
+    (["linear"], "Give a flight point"),
+])
+def test_bad_input_is_one_sentence_and_exit_2(capsys, tmp_path, args, message):
+    code, out, err = run_cli(capsys, *args, *(["--out", str(tmp_path)] if args[0] == "run" else []))
+    assert code == 2
+    assert message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_argparse_errors_are_one_line(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", "--dt-s", "fast"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid float value: 'fast'" in err and err.count("\n") == 1
+
+
+def _copy_tree(tmp_path):
+    for name in ("harness", "controllers", "aircraft"):
+        shutil.copytree(REPO / name, tmp_path / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return tmp_path
+
+
+def _cli(cwd, *args):
+    env = {**os.environ, "PYTHONPATH": str(cwd)}
+    return subprocess.run([sys.executable, "-m", "harness", *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("corruption, message", [
+    (lambda t: t.replace(",Zwdot,", ",Z_wdot,"), "derivatives.csv has no column 'Zwdot'"),
+    (lambda t: t.replace("CR2144_FC7,20000,0.8,830,0.0,-0.00643", "CR2144_FC7,20000,0.8,830,0.0,n/a"),
+     "column 'Xu', row 'CR2144_FC7': 'n/a' is not a number"),
+])
+def test_bad_data_file_through_the_command_line(tmp_path, corruption, message):
+    tree = _copy_tree(tmp_path)
+    path = tree / "aircraft" / "b747" / "derivatives.csv"
+    path.write_text(corruption(path.read_text()))
+    done = _cli(tree, "run", "--point", "cruise", "--duration-s", "1", "--out", str(tmp_path / "out"))
+    assert done.returncode == 2
+    assert message in done.stderr and str(path) in done.stderr
+    assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1
+
+
+def test_console_script_runs_the_default_job(tmp_path):
+    beside_python = Path(sys.executable).parent / "b747-harness"
+    script = str(beside_python) if beside_python.exists() else shutil.which("b747-harness")
+    if script is None:
+        pytest.skip("the package is not installed in this environment (.ci/run installs it)")
+    done = subprocess.run([script, "run", "--duration-s", "2", "--out", str(tmp_path)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "elevator-doublet at cruise with controller none on native: ok" in done.stdout

@@ -1,0 +1,102 @@
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from harness.metrics import METRIC_KEYS, settling_time, step_metrics
+
+ZETA, OMEGA = 0.5, 2.0
+OMEGA_D = OMEGA * math.sqrt(1 - ZETA**2)
+
+
+def second_order_step(t):
+    """Unit step response of omega^2 / (s^2 + 2 zeta omega s + omega^2), closed form."""
+    t = np.asarray(t, dtype=float)
+    return 1 - np.exp(-ZETA * OMEGA * t) * (np.cos(OMEGA_D * t) + ZETA / math.sqrt(1 - ZETA**2) * np.sin(OMEGA_D * t))
+
+
+def _last_band_exit(band):
+    envelope_end = 20.0
+    t = np.linspace(0, envelope_end, 2_000_001)
+    outside = np.nonzero(np.abs(second_order_step(t) - 1) > band)[0][-1]
+    f = lambda x: abs(second_order_step(x) - 1) - band  # noqa: E731
+    return brentq(f, t[outside], t[outside + 1])
+
+
+@pytest.fixture
+def sampled():
+    """The response to a step of 2 units at t = 1 s, sampled every 0.01 s, on an offset of 0.3."""
+    time_s = np.round(np.arange(0, 21.0001, 0.01), 10)
+    command = np.where(time_s >= 1.0, 2.0, 0.0)
+    signal = 0.3 + 2.0 * second_order_step(np.maximum(time_s - 1.0, 0.0))
+    return time_s, signal, command
+
+
+def test_second_order_against_closed_form(sampled):
+    time_s, signal, command = sampled
+    m = step_metrics(time_s, signal, command, (1.0, 21.0))
+    peak = math.pi / OMEGA_D
+    assert m["peak_time_s"] == pytest.approx(peak, abs=0.01)
+    assert m["overshoot_pct"] == pytest.approx(100 * math.exp(-math.pi * ZETA / math.sqrt(1 - ZETA**2)), abs=0.01)
+    assert m["delay_time_s"] == pytest.approx(brentq(lambda x: second_order_step(x) - 0.5, 0, peak), abs=1e-3)
+    t10 = brentq(lambda x: second_order_step(x) - 0.1, 0, peak)
+    t90 = brentq(lambda x: second_order_step(x) - 0.9, 0, peak)
+    assert m["rise_time_s"] == pytest.approx(t90 - t10, abs=1e-3)
+    assert m["settling_time_5pct_s"] == pytest.approx(_last_band_exit(0.05), abs=2e-3)
+    assert m["settling_time_2pct_s"] == pytest.approx(_last_band_exit(0.02), abs=2e-3)
+    assert m["steady_state_error_pct"] == pytest.approx(0.0, abs=1e-6)
+    assert m["control_activity_pct"] is None  # no surface given
+
+
+def test_textbook_approximations_hold(sampled):
+    # 5 % settling of a second-order system ~ 3 / (zeta omega) (an envelope bound, not exact)
+    m = step_metrics(*sampled, (1.0, 21.0))
+    assert m["settling_time_5pct_s"] < 3.0 / (ZETA * OMEGA) + 0.1
+
+
+def test_overdamped_response_has_no_peak():
+    time_s = np.arange(0, 30.0001, 0.01)
+    signal = 1 - np.exp(-time_s / 2.0)  # first order, tau 2 s
+    m = step_metrics(time_s, signal, np.ones_like(time_s), (0.0, 30.0))
+    assert m["peak_time_s"] is None and m["overshoot_pct"] == 0.0
+    assert m["rise_time_s"] == pytest.approx(2.0 * math.log(9), abs=1e-3)
+    assert m["settling_time_5pct_s"] == pytest.approx(2.0 * math.log(20), abs=1e-3)
+    assert m["steady_state_error_pct"] == pytest.approx(100 * math.exp(-15), abs=1e-9)
+
+
+def test_response_that_never_settles():
+    time_s = np.arange(0, 10.0001, 0.01)
+    signal = 0.5 * (1 - np.exp(-time_s))
+    m = step_metrics(time_s, signal, np.ones_like(time_s), (0.0, 10.0))
+    assert m["settling_time_5pct_s"] is None
+    assert m["rise_time_s"] is None  # never reaches 90 %
+    assert m["steady_state_error_pct"] == pytest.approx(50.0, abs=0.01)
+
+
+def test_pulse_window_is_graded_alone():
+    time_s = np.round(np.arange(0, 20.0001, 0.01), 10)
+    command = np.where((time_s >= 1.0) & (time_s < 6.0), 1.0, 0.0)
+    signal = np.where(time_s < 6.0, second_order_step(np.maximum(time_s - 1.0, 0)), 0.0)
+    m = step_metrics(time_s, signal, command, (1.0, 6.0))
+    assert m["peak_time_s"] == pytest.approx(math.pi / OMEGA_D, abs=0.01)
+
+
+def test_control_activity_is_mean_rate_over_rate_limit():
+    time_s = np.arange(0, 10.0001, 0.01)
+    surface = 0.1 * np.sin(time_s)  # mean |rate| over whole periods is 0.1 * 2 / pi
+    command = np.ones_like(time_s)
+    m = step_metrics(time_s, 1 - np.exp(-time_s), command, (0.0, 2 * math.pi), surface, rate_limit_rad_s=1.0)
+    assert m["control_activity_pct"] == pytest.approx(100 * 0.1 * 2 / math.pi, rel=1e-3)
+
+
+def test_no_step_means_no_metrics():
+    time_s = np.arange(0, 5, 0.01)
+    m = step_metrics(time_s, np.zeros_like(time_s), np.zeros_like(time_s), (1.0, 5.0))
+    assert set(m) == set(METRIC_KEYS) and all(v is None for v in m.values())
+
+
+def test_settling_interpolates_between_samples():
+    t = np.array([0.0, 1.0, 2.0])
+    y = np.array([0.0, 0.9, 1.0])
+    assert settling_time(t, y, 0.05) == pytest.approx(1.5)
