@@ -15,7 +15,7 @@ import numpy as np
 
 from harness.errors import HarnessError
 
-BACKENDS = ("native",)
+BACKENDS = ("native", "jsbsim")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -85,19 +85,38 @@ def cmd_points(args) -> int:
     return 0
 
 
+def make_backend(args):
+    """The backend named by --backend, with the options that apply to it."""
+    if args.backend not in BACKENDS:
+        raise HarnessError(f"Unknown backend '{args.backend}'; known backends: {', '.join(BACKENDS)}.")
+    if args.backend == "native":
+        from harness.native import NativeBackend
+
+        if args.aircraft_root is not None:
+            raise HarnessError("--aircraft-root applies to the jsbsim backend only.")
+        return NativeBackend(dt_s=args.dt_s, equations=args.equations or "thesis",
+                             rudder_variant=args.rudder_variant or "thesis")
+    from harness.jsbsim_backend import JSBSimBackend
+
+    if args.equations not in (None, "full"):
+        raise HarnessError(f"--equations {args.equations} applies to the native backend only; JSBSim resolves gravity "
+                           "and kinematics exactly (the native 'full' equations).")
+    if args.rudder_variant not in (None, "thesis"):
+        raise HarnessError("--rudder-variant applies to the native backend only; the JSBSim aircraft file "
+                           "holds the thesis's rudder.")
+    return JSBSimBackend(dt_s=args.dt_s, aircraft_root_dir=args.aircraft_root)
+
+
 def cmd_run(args) -> int:
     from controllers import make_controller
-    from harness.native import NativeBackend
     from harness.plotting import plot_result
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
 
-    if args.backend not in BACKENDS:
-        raise HarnessError(f"Unknown backend '{args.backend}'; known backends: {', '.join(BACKENDS)}.")
     point = _resolve_point(args)
     scenario = scenario_by_name(args.scenario, parse_assignments(args.scenario_param, "--scenario-param"))
     controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
-    backend = NativeBackend(dt_s=args.dt_s, equations=args.equations, rudder_variant=args.rudder_variant)
+    backend = make_backend(args)
     result = simulate(backend, controller, scenario, [point], args.duration_s)[0]
 
     out = Path(args.out)
@@ -158,6 +177,71 @@ def cmd_linear(args) -> int:
     return 0
 
 
+def _print_cases(cases: list[dict]) -> None:
+    for case in cases:
+        verdict = "pass" if case["pass"] else "FAIL"
+        print(f"{case['scenario']} at {case['point']} ({case['controller']}): {verdict}"
+              f"  [runs: native {case['status']['native']}, jsbsim {case['status']['jsbsim']}]")
+        print(f"  {'signal':<14} {'pct_diff':>9} {'tol %':>7} {'max|diff|':>11} {'rms':>11} {'excited':>8}  verdict")
+        for name, v in case["signals"].items():
+            print(f"  {name:<14} {v['pct_diff']:>9.3f} {v['tolerance_pct']:>7g} {v['max_abs_diff']:>11.3e} "
+                  f"{v['rms']:>11.3e} {'yes' if v['excited'] else 'no':>8}  {'pass' if v['pass'] else 'FAIL'}")
+
+
+def _write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
+    import pandas as pd
+
+    from harness.plotting import plot_comparison
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    rows = [{"point": c["point"], "scenario": c["scenario"], "controller": c["controller"], "signal": name, **v}
+            for c in cases for name, v in c["signals"].items()]
+    csv_path = out / f"{stem}.csv"
+    pd.DataFrame(rows).to_csv(csv_path, index=False)
+    for case in cases:
+        native, jsbsim = runs[(case["point"], case["scenario"])]
+        plot_comparison(native, jsbsim, case, out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}.png")
+    return csv_path
+
+
+def cmd_crosscheck(args) -> int:
+    from harness.crosscheck import DEFAULT_POINTS, DEFAULT_SCENARIOS, crosscheck
+    from harness.flight_points import point_by_name
+    from harness.scenarios import scenario_by_name
+
+    points = [point_by_name(name) for name in (args.point or DEFAULT_POINTS)]
+    scenarios = args.scenario or list(DEFAULT_SCENARIOS)
+    for name in scenarios:
+        scenario_by_name(name)
+    cases, runs = crosscheck(points, scenarios, args.controller, args.dt_s, args.aircraft_root, args.duration_s)
+    csv_path = _write_cases(cases, runs, Path(args.out), "crosscheck")
+    passed = all(c["pass"] for c in cases)
+    if args.json:
+        print(json.dumps(_json_safe({"pass": passed, "csv": str(csv_path), "cases": cases}), indent=2))
+    else:
+        _print_cases(cases)
+        print(f"cross-check {'passed' if passed else 'FAILED'}: {sum(c['pass'] for c in cases)} of {len(cases)} cases; "
+              f"wrote {csv_path} and difference plots")
+    return 0 if passed else 1
+
+
+def cmd_script(args) -> int:
+    from harness.scripted import check_script
+
+    case, native, scripted = check_script(Path(args.script), args.aircraft_root)
+    runs = {(case["point"], case["scenario"]): (native, scripted)}
+    csv_path = _write_cases([case], runs, Path(args.out), Path(args.script).stem)
+    if args.json:
+        print(json.dumps(_json_safe({"pass": case["pass"], "csv": str(csv_path), "cases": [case]}), indent=2))
+    else:
+        _print_cases([case])
+        print(f"wrote {csv_path}")
+    return 0 if case["pass"] else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     from harness.equations import EQUATION_VARIANTS
     from harness.native import DEFAULT_DT_S
@@ -170,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     points.set_defaults(func=cmd_points)
 
     run = sub.add_parser("run", help="run one case and write its time histories")
-    run.add_argument("--backend", default="native", help="plant backend: native (default)")
+    run.add_argument("--backend", default="native", help="plant backend: native (default) or jsbsim")
     run.add_argument("--controller", default="none", help="controller name (default none)")
     run.add_argument("--scenario", default="elevator-doublet", help="scenario name (default elevator-doublet)")
     _add_point_options(run, "cruise")
@@ -179,14 +263,37 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="controller parameter (repeatable)")
     run.add_argument("--scenario-param", action="append", default=[], metavar="NAME=VALUE",
                      help="scenario parameter, e.g. amplitude_deg_s=2 (repeatable)")
-    run.add_argument("--equations", default="thesis", choices=EQUATION_VARIANTS,
-                     help="gravity and Euler kinematics: thesis small-angle (6.21)-(6.22) or full (default thesis)")
-    run.add_argument("--rudder-variant", default="thesis", choices=("thesis", "ferreres1999"),
-                     help="rudder actuator numerator: thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
+    run.add_argument("--equations", default=None, choices=EQUATION_VARIANTS,
+                     help="native only: gravity and Euler kinematics, thesis small-angle (6.21)-(6.22) or full "
+                          "(default thesis)")
+    run.add_argument("--rudder-variant", default=None, choices=("thesis", "ferreres1999"),
+                     help="native only: rudder actuator numerator, thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
+    run.add_argument("--aircraft-root", default=None, metavar="DIR",
+                     help="jsbsim only: a JSBSim root holding aircraft/b747/b747.xml (default: the packaged one)")
     run.add_argument("--out", default="runs", help="output folder (default ./runs)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG plot")
     run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")
     run.set_defaults(func=cmd_run)
+
+    check = sub.add_parser("crosscheck", help="run the same cases on the native and JSBSim backends and compare them")
+    check.add_argument("--point", nargs="+", action="extend", metavar="NAME",
+                       help="flight points (default climb cruise descent approach)")
+    check.add_argument("--scenario", nargs="+", action="extend", metavar="NAME",
+                       help="scenarios (default elevator-doublet aileron-doublet rudder-doublet)")
+    check.add_argument("--controller", default="none", help="controller of every case (default none: open loop)")
+    check.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
+    check.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step of both (default {DEFAULT_DT_S} s)")
+    check.add_argument("--aircraft-root", default=None, metavar="DIR", help="JSBSim root (default: the packaged one)")
+    check.add_argument("--out", default="crosscheck", help="folder for the CSV and difference plots (default ./crosscheck)")
+    check.add_argument("--json", action="store_true", help='print one JSON object {"pass": .., "cases": [..]}')
+    check.set_defaults(func=cmd_crosscheck)
+
+    script = sub.add_parser("script", help="run a JSBSim script and compare it with the native plant replaying its inputs")
+    script.add_argument("script", help="a JSBSim <runscript> file, e.g. scripts/b747_cruise_doublets.xml")
+    script.add_argument("--aircraft-root", default=None, metavar="DIR", help="JSBSim root (default: the packaged one)")
+    script.add_argument("--out", default="script-check", help="folder for the CSV and plots (default ./script-check)")
+    script.add_argument("--json", action="store_true", help="print one JSON object")
+    script.set_defaults(func=cmd_script)
 
     linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
     _add_point_options(linear, None)

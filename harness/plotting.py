@@ -57,3 +57,36 @@ def plot_result(result: Result, path: Path) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
+
+
+def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> Path:
+    """One panel per compared signal: native solid, JSBSim dashed, and their difference (right axis)."""
+    from harness.crosscheck import SURFACE_SIGNALS, aligned
+
+    signals = list(case["signals"])
+    columns = 4
+    rows = -(-len(signals) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 2.6 * rows), sharex=True)
+    t = native.data["time_s"].to_numpy()
+    for ax, name in zip(axes.flat, signals):
+        x_native, x_jsbsim = aligned(native.data[name].to_numpy(), jsbsim.data[name].to_numpy(),
+                                     name not in SURFACE_SIGNALS)
+        times = t[: len(x_native)]
+        ax.plot(times, x_native, label="native")
+        ax.plot(times, x_jsbsim, "--", label="JSBSim")
+        twin = ax.twinx()
+        twin.plot(times, x_jsbsim - x_native, color="tab:red", linewidth=0.8)
+        twin.tick_params(axis="y", colors="tab:red", labelsize="x-small")
+        verdict = case["signals"][name]
+        ax.set_title(f"{name}: {verdict['pct_diff']:.2f}% (tol {verdict['tolerance_pct']:g}%)"
+                     f"{'' if verdict['pass'] else ' FAIL'}", fontsize="small")
+        ax.tick_params(labelsize="x-small")
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[len(signals):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize="x-small")
+    fig.suptitle(f"{case['scenario']} at {case['point']}: change from the initial value; red: JSBSim - native")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

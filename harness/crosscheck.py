@@ -1,0 +1,120 @@
+"""Native plant against JSBSim, case by case and signal by signal (NASA TM-2015-218675 style).
+
+For each signal: the percentage difference 100 max|x_jsbsim - x_native| / max|x_native| and the RMS
+difference, both on the change of the signal from its initial value. JSBSim integrates at the start
+of each frame with the accelerations of the frame before, so a surface move reaches its state one
+frame later than in the native plant: states are compared with JSBSim one frame later (surfaces,
+which both compute within the frame, are compared as they are). The native plant runs its ``full``
+equations, since JSBSim resolves gravity and kinematics exactly.
+
+A signal the case barely excites (its native excursion below the signal's floor) is judged by its
+absolute difference against the floor instead: a percentage of nearly nothing means nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from harness.flight_points import FlightPoint
+from harness.runner import Result
+
+
+@dataclass(frozen=True)
+class SignalTolerance:
+    pct: float  # allowed percentage difference of an excited signal
+    floor: float  # excursion (signal units) below which the signal counts as not excited
+
+
+# Tolerances, as tight as the measured differences allow (README, "Cross-check"): the remaining
+# differences come from JSBSim's Adams-Bashforth integration of accelerations one frame old
+# (including the one-frame-old w-dot in the Zwdot and Mwdot terms) against the native RK4, and, at
+# points that blend FC1/FC2 (approach), from JSBSim's fixed inertias in the coupling terms.
+TOLERANCES = {
+    "q_rad_s": SignalTolerance(2.5, 1e-4),
+    "theta_rad": SignalTolerance(2.0, 1e-4),
+    "u_fps": SignalTolerance(2.0, 0.05),
+    "alpha_rad": SignalTolerance(2.5, 1e-4),
+    "altitude_ft": SignalTolerance(1.5, 1.0),
+    "mach": SignalTolerance(1.5, 1e-4),
+    "p_rad_s": SignalTolerance(1.5, 1e-4),
+    "r_rad_s": SignalTolerance(1.5, 1e-4),
+    "phi_rad": SignalTolerance(1.0, 1e-4),
+    "beta_rad": SignalTolerance(1.0, 1e-4),
+    # identical Tustin filters and limiters: only rounding differs
+    "elevator_rad": SignalTolerance(1e-3, 1e-6),
+    "aileron_rad": SignalTolerance(1e-3, 1e-6),
+    "rudder_rad": SignalTolerance(1e-3, 1e-6),
+}
+SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
+DEFAULT_POINTS = ("climb", "cruise", "descent", "approach")
+DEFAULT_SCENARIOS = ("elevator-doublet", "aileron-doublet", "rudder-doublet")
+
+
+def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The two histories on common samples, as changes from their initial values."""
+    if shift_jsbsim:
+        jsbsim, native = jsbsim[1:], native[:-1]
+    n = min(len(native), len(jsbsim))
+    native, jsbsim = native[:n], jsbsim[:n]
+    return native - native[0], jsbsim - jsbsim[0]
+
+
+def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray) -> dict:
+    tolerance = TOLERANCES[name]
+    x_native, x_jsbsim = aligned(np.asarray(native, float), np.asarray(jsbsim, float), name not in SURFACE_SIGNALS)
+    difference = x_jsbsim - x_native
+    excursion = float(np.max(np.abs(x_native))) if len(x_native) else 0.0
+    max_difference = float(np.max(np.abs(difference))) if len(difference) else float("inf")
+    excited = excursion > tolerance.floor
+    pct = 100.0 * max_difference / excursion if excursion > 0 else (0.0 if max_difference == 0 else float("inf"))
+    passed = pct <= tolerance.pct if excited else max_difference <= tolerance.floor
+    return {
+        "pct_diff": pct,
+        "rms": float(np.sqrt(np.mean(difference**2))) if len(difference) else float("inf"),
+        "max_abs_diff": max_difference,
+        "native_excursion": excursion,
+        "excited": bool(excited),
+        "tolerance_pct": tolerance.pct,
+        "floor": tolerance.floor,
+        "pass": bool(passed),
+    }
+
+
+def compare_results(native: Result, jsbsim: Result) -> dict:
+    """One case: every signal of TOLERANCES, and the runs' own statuses."""
+    signals = {name: compare_signal(name, native.data[name].to_numpy(), jsbsim.data[name].to_numpy())
+               for name in TOLERANCES}
+    ok = native.status == "ok" and jsbsim.status == "ok"
+    return {
+        "status": {"native": native.status, "jsbsim": jsbsim.status},
+        "signals": signals,
+        "pass": ok and all(s["pass"] for s in signals.values()),
+    }
+
+
+def crosscheck(points: Sequence[FlightPoint], scenarios: Sequence[str], controller_name: str = "none",
+               dt_s: float | None = None, aircraft_root_dir=None, duration_s: float | None = None) -> tuple[list[dict], dict]:
+    """Run every point x scenario on both backends; the comparison and the runs, by (point, scenario)."""
+    from controllers import make_controller
+    from harness.jsbsim_backend import JSBSimBackend
+    from harness.native import DEFAULT_DT_S, NativeBackend
+    from harness.runner import simulate
+    from harness.scenarios import scenario_by_name
+
+    dt_s = DEFAULT_DT_S if dt_s is None else dt_s
+    cases, runs = [], {}
+    for scenario_name in scenarios:
+        scenario = scenario_by_name(scenario_name)
+        native = simulate(NativeBackend(dt_s=dt_s, equations="full"), make_controller(controller_name), scenario,
+                          points, duration_s)
+        jsbsim = simulate(JSBSimBackend(dt_s=dt_s, aircraft_root_dir=aircraft_root_dir),
+                          make_controller(controller_name), scenario, points, duration_s)
+        for point, n, j in zip(points, native, jsbsim):
+            case = {"point": point.label, "scenario": scenario_name, "controller": controller_name,
+                    **compare_results(n, j)}
+            cases.append(case)
+            runs[(point.label, scenario_name)] = (n, j)
+    return cases, runs

@@ -1,0 +1,221 @@
+"""The JSBSim backend: the same B747 (aircraft/b747/b747.xml) behind the same Backend interface.
+
+One FGFDMExec per case and per run (a model is never reloaded into an FDM), ``set_dt`` before the
+model is loaded, JSBSim's console quiet. A user-supplied aircraft root is first loaded in a child
+process, because some malformed files abort the process that loads them; its errors come back as
+one sentence. The state is read through property nodes; the body rates are given relative to the
+level-flight pitch rate q0 of the round Earth (see harness.jsbsim_model), as the aerodynamics see them.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from functools import lru_cache
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from harness.actuators import Surfaces, actuator_specs
+from harness.aircraft_data import AIRCRAFT_NAME, aircraft_root
+from harness.errors import HarnessError
+from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
+from harness.jsbsim_model import (
+    COMMAND_PROPERTIES,
+    EARTH_RADIUS_FT,
+    POSITION_PROPERTIES,
+    RUDDER_LIMIT_PROPERTY,
+)
+from harness.native import DEFAULT_DT_S, check_step
+from harness.state import State, sample_time_s
+
+# JSBSim properties read every step, in this order (rows of the reading buffer)
+_READ = (
+    "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps",
+    "velocities/p-aero-rad_sec", "velocities/q-aero-rad_sec", "velocities/r-aero-rad_sec",
+    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad", "position/h-sl-ft",
+    "velocities/vt-fps", "velocities/mach", "velocities/vc-kts", "aero/alpha-rad", "aero/beta-rad",
+    "accelerations/wdot-ft_sec2", "aero/force/z-lbs", "inertia/mass-slugs", "aero/reference/gravity-ft_sec2",
+    *POSITION_PROPERTIES, RUDDER_LIMIT_PROPERTY,
+)
+_ROW = {name: i for i, name in enumerate(_READ)}
+
+
+def _quiet_jsbsim():
+    try:
+        import jsbsim
+    except ImportError:
+        raise HarnessError("The JSBSim backend needs the jsbsim package; install it with pip install jsbsim.") from None
+    jsbsim.FGJSBBase().debug_lvl = 0
+    return jsbsim
+
+
+_PROBE = """
+import sys, jsbsim
+jsbsim.FGJSBBase().debug_lvl = 0
+fdm = jsbsim.FGFDMExec(sys.argv[1])
+if not fdm.load_model(sys.argv[2]):
+    sys.exit(3)
+fdm['ic/h-sl-ft'] = 20000.0
+fdm['ic/u-fps'] = 500.0
+fdm.run_ic()
+fdm.run()
+"""
+
+
+@lru_cache(maxsize=None)
+def _validate(root: str, aircraft_file: str, mtime_ns: int) -> None:
+    done = subprocess.run([sys.executable, "-c", _PROBE, root, AIRCRAFT_NAME], capture_output=True, text=True,
+                          timeout=120)
+    if done.returncode == 0:
+        return
+    if done.returncode == 3:
+        raise HarnessError(f"JSBSim could not load the aircraft file {aircraft_file}.")
+    if done.returncode < 0:
+        raise HarnessError(f"JSBSim crashed (signal {-done.returncode}) loading {aircraft_file}; the file is malformed.")
+    lines = [line.strip() for line in done.stderr.strip().splitlines() if line.strip()]
+    reason = lines[-1] if lines else f"exit status {done.returncode}"
+    raise HarnessError(f"JSBSim refused the aircraft file {aircraft_file}: {reason}")
+
+
+def validate_aircraft_root(root: Path) -> Path:
+    """Refuse a root without aircraft/b747/b747.xml, or whose aircraft JSBSim cannot load and run."""
+    root = Path(root).resolve()
+    aircraft_file = root / "aircraft" / AIRCRAFT_NAME / f"{AIRCRAFT_NAME}.xml"
+    if not aircraft_file.is_file():
+        raise HarnessError(f"No JSBSim aircraft at {aircraft_file}; --aircraft-root must hold aircraft/{AIRCRAFT_NAME}/{AIRCRAFT_NAME}.xml.")
+    newest = max(p.stat().st_mtime_ns for p in aircraft_file.parent.glob("*.xml"))
+    _validate(str(root), str(aircraft_file), newest)
+    return root
+
+
+# Adams-Bashforth 2 for every state: JSBSim integrates with the accelerations of earlier frames, and
+# one method for all keeps the lag the same for every state (one frame), which the cross-check
+# aligns; JSBSim's default mix (Euler for rotation, AB2/AB3 for translation) shifts them apart.
+JSBSIM_INTEGRATORS = {
+    f"simulation/integrator/{kind}": 3.0
+    for kind in ("rate/rotational", "rate/translational", "position/rotational", "position/translational")
+}
+
+
+def level_flight_pitch_rate(reference: ReferenceCondition) -> float:
+    """Pitch rate (rad/s) that keeps the attitude level over the sphere: -V / (R + h)."""
+    return -reference.tas_fps / (EARTH_RADIUS_FT + reference.point.altitude_ft)
+
+
+class JSBSimBackend:
+    """N cases, one FGFDMExec each, stepped in turn."""
+
+    name = "jsbsim"
+
+    def __init__(self, dt_s: float = DEFAULT_DT_S, aircraft_root_dir: Path | str | None = None):
+        check_step(float(dt_s), actuator_specs())
+        self.dt_s = float(dt_s)
+        self._jsbsim = _quiet_jsbsim()
+        self.root = validate_aircraft_root(Path(aircraft_root_dir) if aircraft_root_dir else aircraft_root())
+        self._fdms: list = []
+        self._references: list[ReferenceCondition] = []
+        self._state: State | None = None
+
+    def options(self) -> dict:
+        return {"aircraft_root": str(self.root), "dt_s": self.dt_s, "jsbsim": self._jsbsim.__version__}
+
+    @property
+    def references(self) -> list[ReferenceCondition]:
+        return self._references
+
+    @property
+    def state(self) -> State:
+        if self._state is None:
+            raise RuntimeError("reset() the backend before reading its state")
+        return self._state
+
+    def _new_fdm(self, reference: ReferenceCondition, q0: float):
+        fdm = self._jsbsim.FGFDMExec(str(self.root))
+        fdm.set_dt(self.dt_s)
+        if not fdm.load_model(AIRCRAFT_NAME):
+            raise HarnessError(f"JSBSim could not load aircraft '{AIRCRAFT_NAME}' from {self.root}.")
+        settings = {
+            **JSBSIM_INTEGRATORS,
+            "ic/h-sl-ft": reference.point.altitude_ft, "ic/lat-geod-deg": 0.0, "ic/long-gc-deg": 0.0,
+            "ic/psi-true-rad": 0.0, "ic/u-fps": reference.u_fps, "ic/v-fps": 0.0, "ic/w-fps": reference.w_fps,
+            "ic/theta-rad": reference.theta_rad, "ic/phi-rad": 0.0,
+            "ic/p-rad_sec": 0.0, "ic/q-rad_sec": q0, "ic/r-rad_sec": 0.0,
+        }
+        for name, value in settings.items():
+            fdm[name] = value
+        try:
+            fdm.run_ic()
+        except self._jsbsim.BaseError as exc:
+            raise HarnessError(f"JSBSim failed to initialise aircraft '{AIRCRAFT_NAME}': {exc}") from None
+        return fdm
+
+    def reset(self, points: Sequence[FlightPoint]) -> State:
+        if len(points) == 0:
+            raise HarnessError("A batch needs at least one flight point.")
+        self._references = reference_conditions(list(points))
+        self._q0 = np.array([level_flight_pitch_rate(r) for r in self._references])
+        self._fdms = [self._new_fdm(r, q0) for r, q0 in zip(self._references, self._q0)]
+        managers = [fdm.get_property_manager() for fdm in self._fdms]
+        self._read_nodes = [[pm.get_node(name) for name in _READ] for pm in managers]
+        self._command_nodes = [[pm.get_node(name) for name in COMMAND_PROPERTIES] for pm in managers]
+        n = len(self._fdms)
+        self._u0 = np.array([r.u_fps for r in self._references])
+        self._w0 = np.array([r.w_fps for r in self._references])
+        self._theta0 = np.array([r.theta_rad for r in self._references])
+        self._steps = 0
+        zeros = np.zeros(n)
+        self._state = self._read(Surfaces(zeros, zeros, zeros))
+        return self._state
+
+    def step(self, commands: Surfaces) -> State:
+        n = len(self._fdms)
+        commands = Surfaces(*(np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in commands))
+        for i, fdm in enumerate(self._fdms):
+            for node, value in zip(self._command_nodes[i], commands):
+                node.set_double_value(float(value[i]))
+            try:
+                fdm.run()
+            except self._jsbsim.BaseError as exc:
+                raise HarnessError(f"JSBSim stopped at {sample_time_s(self._steps, self.dt_s)} s: {exc}") from None
+        self._steps += 1
+        self._state = self._read(commands)
+        return self._state
+
+    def _read(self, commands: Surfaces) -> State:
+        values = np.array([[node.get_double_value() for node in nodes] for nodes in self._read_nodes]).T
+        row = {name: values[i] for name, i in _ROW.items()}
+        n = values.shape[1]
+        psi = row["attitude/psi-rad"]
+        return State(
+            time_s=np.full(n, sample_time_s(self._steps, self.dt_s)),
+            u_fps=row["velocities/u-aero-fps"],
+            v_fps=row["velocities/v-aero-fps"],
+            w_fps=row["velocities/w-aero-fps"],
+            u_pert_fps=row["velocities/u-aero-fps"] - self._u0,
+            w_pert_fps=row["velocities/w-aero-fps"] - self._w0,
+            p_rad_s=row["velocities/p-aero-rad_sec"],
+            q_rad_s=row["velocities/q-aero-rad_sec"] - self._q0,
+            r_rad_s=row["velocities/r-aero-rad_sec"],
+            phi_rad=row["attitude/phi-rad"],
+            theta_rad=row["attitude/theta-rad"],
+            psi_rad=np.where(psi > math.pi, psi - 2 * math.pi, psi),
+            theta_pert_rad=row["attitude/theta-rad"] - self._theta0,
+            altitude_ft=row["position/h-sl-ft"],
+            tas_fps=row["velocities/vt-fps"],
+            mach=row["velocities/mach"],
+            vc_kts=row["velocities/vc-kts"],
+            alpha_rad=row["aero/alpha-rad"],
+            beta_rad=row["aero/beta-rad"],
+            wdot_fps2=row["accelerations/wdot-ft_sec2"],
+            nz_g=-row["aero/force/z-lbs"] / (row["inertia/mass-slugs"] * row["aero/reference/gravity-ft_sec2"]),
+            elevator_cmd_rad=commands.elevator_rad,
+            aileron_cmd_rad=commands.aileron_rad,
+            rudder_cmd_rad=commands.rudder_rad,
+            elevator_rad=row[POSITION_PROPERTIES[0]],
+            aileron_rad=row[POSITION_PROPERTIES[1]],
+            rudder_rad=row[POSITION_PROPERTIES[2]],
+            rudder_limit_rad=row[RUDDER_LIMIT_PROPERTY],
+        )

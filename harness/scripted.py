@@ -1,0 +1,108 @@
+"""Run a JSBSim script (scripts/*.xml) and replay its logged surface commands on the native plant.
+
+The script's CSV must log the columns of harness.jsbsim_scripts.SCRIPT_OUTPUTS (its own scripts do).
+The native plant starts at the trim of the script's initial Mach and altitude (read from the first
+CSV row) and is driven by the script's surface commands; the two are compared as in the cross-check.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from controllers.base import Controller
+from harness.actuators import Surfaces
+from harness.errors import HarnessError
+from harness.flight_points import FlightPoint
+from harness.jsbsim_scripts import SCRIPT_OUTPUTS
+from harness.runner import Result
+
+
+class ReplayController(Controller):
+    """Surface commands read from a recorded history, sample by sample (no feedback)."""
+
+    name = "replay"
+    description = "surface commands replayed from a recorded history"
+
+    def __init__(self, time_s: np.ndarray, commands: Surfaces):
+        super().__init__()
+        self._time_s = np.asarray(time_s)
+        self._commands = commands
+
+    def update(self, t_s, state, command) -> Surfaces:
+        k = min(int(np.searchsorted(self._time_s, t_s - 1e-9)), len(self._time_s) - 1)
+        ones = np.ones(state.n_cases)
+        return Surfaces(*(ones * c[k] for c in self._commands))
+
+
+def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
+    """Run the script in JSBSim (after the aircraft passed the child-process check); its CSV output."""
+    from harness.jsbsim_backend import _quiet_jsbsim, validate_aircraft_root
+
+    script = Path(script).resolve()
+    if not script.is_file():
+        raise HarnessError(f"No script file {script}.")
+    validate_aircraft_root(root)
+    jsbsim = _quiet_jsbsim()
+    fdm = jsbsim.FGFDMExec(str(root))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fdm.set_output_path(str(out_dir))
+    try:
+        if not fdm.load_script(str(script)):
+            raise HarnessError(f"JSBSim could not load the script {script}.")
+        fdm.run_ic()
+        while fdm.run():
+            pass
+    except jsbsim.BaseError as exc:
+        raise HarnessError(f"JSBSim failed running {script}: {exc}") from None
+    finally:
+        del fdm  # closes the output file
+    outputs = sorted(out_dir.glob("*.csv"))
+    if not outputs:
+        raise HarnessError(f"The script {script} wrote no CSV output.")
+    frame = pd.read_csv(outputs[0])
+    missing = [caption for caption, _ in SCRIPT_OUTPUTS if caption not in frame.columns]
+    if missing:
+        raise HarnessError(f"The script's CSV output {outputs[0]} lacks the column '{missing[0]}'.")
+    return frame
+
+
+def script_result(frame: pd.DataFrame, script: Path) -> Result:
+    """The script's log as a Result with State field names (q relative to level flight)."""
+    data = pd.DataFrame({"time_s": frame["Time"].to_numpy()})
+    for caption, _ in SCRIPT_OUTPUTS:
+        data[caption] = frame[caption].to_numpy()
+    data["q_rad_s"] = data["q_aero_rad_s"] - data["q0_rad_s"]
+    psi = data["psi_rad"].to_numpy()
+    data["psi_rad"] = np.where(psi > np.pi, psi - 2 * np.pi, psi)
+    meta = {"script": str(script), "backend": {"name": "jsbsim-script"}}
+    return Result(data=data, metadata=meta)
+
+
+def check_script(script: Path, root: Path | None = None, out_dir: Path | None = None) -> tuple[dict, Result, Result]:
+    """Run the script, replay it on the native plant, compare: (case, native result, script result)."""
+    from harness.aircraft_data import aircraft_root
+    from harness.crosscheck import compare_results
+    from harness.native import NativeBackend
+    from harness.runner import simulate
+    from harness.scenarios import scenario_by_name
+
+    root = Path(root) if root else aircraft_root()
+    with tempfile.TemporaryDirectory() as scratch:
+        frame = run_jsbsim_script(script, root, Path(out_dir or scratch) / "jsbsim")
+    scripted = script_result(frame, script)
+    d = scripted.data
+    dt = float(d["time_s"].iloc[1] - d["time_s"].iloc[0])
+    point = FlightPoint(float(d["mach"].iloc[0]), float(d["altitude_ft"].iloc[0]), Path(script).stem)
+    # row k of the log holds the command that drove frame k + 1 (JSBSim logs before it steps)
+    commands = Surfaces(*(d[f"{s}_cmd_rad"].to_numpy()[1:] for s in ("elevator", "aileron", "rudder")))
+    replay = ReplayController(d["time_s"].to_numpy()[:-1], commands)
+    duration_s = float(round(d["time_s"].iloc[-1], 9))
+    native = simulate(NativeBackend(dt_s=dt, equations="full"), replay, scenario_by_name("trim-hold"), [point],
+                      duration_s)[0]
+    case = {"point": point.label, "scenario": Path(script).name, "controller": "replay",
+            **compare_results(native, scripted)}
+    return case, native, scripted
