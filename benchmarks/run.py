@@ -6,7 +6,11 @@
 - native_batch_aircraft_steps_per_s: 1,000 cases in lockstep (steps x cases per second);
 - batch_vs_single_ratio: how much more aircraft-steps per second the batch gives;
 - runner_vs_bare_ratio: wall time of the full closed loop (scenario, controller 'none', recording,
-  divergence watch) over the bare backend loop, same case, same steps.
+  divergence watch) over the bare backend loop, same case, same steps;
+- jsbsim_backend_steps_per_s: one case on the JSBSim backend, backend.step in a bare loop;
+- jsbsim_bare_steps_per_s: fdm.run() alone on the same aircraft and case (commands set once);
+- jsbsim_overhead_ratio: backend time per step over bare time per step;
+- native_vs_jsbsim_ratio: native single-case steps per second over the JSBSim backend's.
 Each figure is the best of three repetitions of at least --seconds of work.
 """
 
@@ -26,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from controllers import make_controller  # noqa: E402
 from harness.actuators import Surfaces  # noqa: E402
 from harness.flight_points import point_by_name  # noqa: E402
+from harness.jsbsim_backend import JSBSimBackend  # noqa: E402
 from harness.native import NativeBackend  # noqa: E402
 from harness.runner import simulate  # noqa: E402
 from harness.scenarios import scenario_by_name  # noqa: E402
@@ -46,9 +51,9 @@ def _best_of_three(work, seconds: float) -> float:
     return best
 
 
-def bare_steps(n_cases: int, n_steps: int):
+def bare_steps(n_cases: int, n_steps: int, backend=None):
     """n_steps of backend.step on n_cases at four flight points (reset once, outside the timing)."""
-    backend = NativeBackend()
+    backend = NativeBackend() if backend is None else backend
     names = ("climb", "cruise", "descent", "approach")
     backend.reset([point_by_name(names[i % 4]) for i in range(n_cases)])
     commands = Surfaces(np.full(n_cases, 0.001), np.full(n_cases, 0.001), np.zeros(n_cases))
@@ -75,12 +80,29 @@ def main() -> int:
         lambda: simulate(NativeBackend(), make_controller("none"), scenario, [point_by_name("cruise")], duration_s),
         args.seconds,
     )
+    jsbsim_steps = 2000
+    jsbsim_s = _best_of_three(bare_steps(1, jsbsim_steps, JSBSimBackend()), args.seconds)
+    bare_backend = JSBSimBackend()
+    bare_backend.reset([point_by_name("climb")])
+    fdm = bare_backend._fdms[0]
+    fdm["fcs/elevator-cmd-rad"] = 0.001
+    fdm["fcs/aileron-cmd-rad"] = 0.001
+
+    def bare_jsbsim():
+        for _ in range(jsbsim_steps):
+            fdm.run()
+
+    bare_s = _best_of_three(bare_jsbsim, args.seconds)
     figures = {
         "native_single_steps_per_s": single_steps / single_s,
         "native_batch_aircraft_steps_per_s": batch_cases * batch_steps / batch_s,
         "batch_cases": batch_cases,
         "batch_vs_single_ratio": (batch_cases * batch_steps / batch_s) / (single_steps / single_s),
         "runner_vs_bare_ratio": runner_s / single_s,
+        "jsbsim_backend_steps_per_s": jsbsim_steps / jsbsim_s,
+        "jsbsim_bare_steps_per_s": jsbsim_steps / bare_s,
+        "jsbsim_overhead_ratio": jsbsim_s / bare_s,
+        "native_vs_jsbsim_ratio": (single_steps / single_s) / (jsbsim_steps / jsbsim_s),
         "dt_s": 0.01,
         "python": platform.python_version(),
         "numpy": np.__version__,

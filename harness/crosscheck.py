@@ -33,12 +33,12 @@ class SignalTolerance:
 # (including the one-frame-old w-dot in the Zwdot and Mwdot terms) against the native RK4, and, at
 # points that blend FC1/FC2 (approach), from JSBSim's fixed inertias in the coupling terms.
 TOLERANCES = {
-    "q_rad_s": SignalTolerance(2.5, 1e-4),
-    "theta_rad": SignalTolerance(2.0, 1e-4),
-    "u_fps": SignalTolerance(2.0, 0.05),
-    "alpha_rad": SignalTolerance(2.5, 1e-4),
-    "altitude_ft": SignalTolerance(1.5, 1.0),
-    "mach": SignalTolerance(1.5, 1e-4),
+    "q_rad_s": SignalTolerance(2.0, 1e-4),
+    "theta_rad": SignalTolerance(1.0, 1e-4),
+    "u_fps": SignalTolerance(1.0, 0.05),
+    "alpha_rad": SignalTolerance(1.5, 1e-4),
+    "altitude_ft": SignalTolerance(0.5, 1.0),
+    "mach": SignalTolerance(0.5, 1e-4),
     "p_rad_s": SignalTolerance(1.5, 1e-4),
     "r_rad_s": SignalTolerance(1.5, 1e-4),
     "phi_rad": SignalTolerance(1.0, 1e-4),

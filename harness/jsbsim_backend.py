@@ -31,7 +31,7 @@ from harness.jsbsim_model import (
 from harness.native import DEFAULT_DT_S, check_step
 from harness.state import State, sample_time_s
 
-# JSBSim properties read every step, in this order (rows of the reading buffer)
+# JSBSim properties read every step, in this order
 _READ = (
     "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps",
     "velocities/p-aero-rad_sec", "velocities/q-aero-rad_sec", "velocities/r-aero-rad_sec",
@@ -40,7 +40,6 @@ _READ = (
     "accelerations/wdot-ft_sec2", "aero/force/z-lbs", "inertia/mass-slugs", "aero/reference/gravity-ft_sec2",
     *POSITION_PROPERTIES, RUDDER_LIMIT_PROPERTY,
 )
-_ROW = {name: i for i, name in enumerate(_READ)}
 
 
 def _quiet_jsbsim():
@@ -52,16 +51,23 @@ def _quiet_jsbsim():
     return jsbsim
 
 
+# Loads and runs the aircraft in a child process. JSBSim's exception text goes to stderr's last line;
+# os._exit skips destroying the FDM, which can abort the process after such an exception.
 _PROBE = """
-import sys, jsbsim
+import os, sys, jsbsim
 jsbsim.FGJSBBase().debug_lvl = 0
 fdm = jsbsim.FGFDMExec(sys.argv[1])
-if not fdm.load_model(sys.argv[2]):
-    sys.exit(3)
-fdm['ic/h-sl-ft'] = 20000.0
-fdm['ic/u-fps'] = 500.0
-fdm.run_ic()
-fdm.run()
+try:
+    if not fdm.load_model(sys.argv[2]):
+        os._exit(3)
+    fdm['ic/h-sl-ft'] = 20000.0
+    fdm['ic/u-fps'] = 500.0
+    fdm.run_ic()
+    fdm.run()
+except Exception as exc:
+    print(str(exc).strip().splitlines()[-1], file=sys.stderr, flush=True)
+    os._exit(4)
+os._exit(0)
 """
 
 
@@ -74,7 +80,7 @@ def _validate(root: str, aircraft_file: str, mtime_ns: int) -> None:
     if done.returncode == 3:
         raise HarnessError(f"JSBSim could not load the aircraft file {aircraft_file}.")
     if done.returncode < 0:
-        raise HarnessError(f"JSBSim crashed (signal {-done.returncode}) loading {aircraft_file}; the file is malformed.")
+        raise HarnessError(f"JSBSim crashed (signal {-done.returncode}) loading the aircraft file {aircraft_file}; the file is malformed.")
     lines = [line.strip() for line in done.stderr.strip().splitlines() if line.strip()]
     reason = lines[-1] if lines else f"exit status {done.returncode}"
     raise HarnessError(f"JSBSim refused the aircraft file {aircraft_file}: {reason}")
@@ -162,60 +168,38 @@ class JSBSimBackend:
         self._read_nodes = [[pm.get_node(name) for name in _READ] for pm in managers]
         self._command_nodes = [[pm.get_node(name) for name in COMMAND_PROPERTIES] for pm in managers]
         n = len(self._fdms)
-        self._u0 = np.array([r.u_fps for r in self._references])
-        self._w0 = np.array([r.w_fps for r in self._references])
-        self._theta0 = np.array([r.theta_rad for r in self._references])
+        # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
+        self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
         self._steps = 0
-        zeros = np.zeros(n)
-        self._state = self._read(Surfaces(zeros, zeros, zeros))
+        self._state = self._read([(0.0, 0.0, 0.0)] * n)
         return self._state
 
     def step(self, commands: Surfaces) -> State:
-        n = len(self._fdms)
-        commands = Surfaces(*(np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in commands))
-        for i, fdm in enumerate(self._fdms):
-            for node, value in zip(self._command_nodes[i], commands):
-                node.set_double_value(float(value[i]))
+        commands = Surfaces(*commands).for_cases(len(self._fdms))
+        per_case = list(zip(*(c.tolist() for c in commands)))
+        for fdm, nodes, values in zip(self._fdms, self._command_nodes, per_case):
+            for node, value in zip(nodes, values):
+                node.set_double_value(value)
             try:
                 fdm.run()
             except self._jsbsim.BaseError as exc:
                 raise HarnessError(f"JSBSim stopped at {sample_time_s(self._steps, self.dt_s)} s: {exc}") from None
         self._steps += 1
-        self._state = self._read(commands)
+        self._state = self._read(per_case)
         return self._state
 
-    def _read(self, commands: Surfaces) -> State:
-        values = np.array([[node.get_double_value() for node in nodes] for nodes in self._read_nodes]).T
-        row = {name: values[i] for name, i in _ROW.items()}
-        n = values.shape[1]
-        psi = row["attitude/psi-rad"]
-        return State(
-            time_s=np.full(n, sample_time_s(self._steps, self.dt_s)),
-            u_fps=row["velocities/u-aero-fps"],
-            v_fps=row["velocities/v-aero-fps"],
-            w_fps=row["velocities/w-aero-fps"],
-            u_pert_fps=row["velocities/u-aero-fps"] - self._u0,
-            w_pert_fps=row["velocities/w-aero-fps"] - self._w0,
-            p_rad_s=row["velocities/p-aero-rad_sec"],
-            q_rad_s=row["velocities/q-aero-rad_sec"] - self._q0,
-            r_rad_s=row["velocities/r-aero-rad_sec"],
-            phi_rad=row["attitude/phi-rad"],
-            theta_rad=row["attitude/theta-rad"],
-            psi_rad=np.where(psi > math.pi, psi - 2 * math.pi, psi),
-            theta_pert_rad=row["attitude/theta-rad"] - self._theta0,
-            altitude_ft=row["position/h-sl-ft"],
-            tas_fps=row["velocities/vt-fps"],
-            mach=row["velocities/mach"],
-            vc_kts=row["velocities/vc-kts"],
-            alpha_rad=row["aero/alpha-rad"],
-            beta_rad=row["aero/beta-rad"],
-            wdot_fps2=row["accelerations/wdot-ft_sec2"],
-            nz_g=-row["aero/force/z-lbs"] / (row["inertia/mass-slugs"] * row["aero/reference/gravity-ft_sec2"]),
-            elevator_cmd_rad=commands.elevator_rad,
-            aileron_cmd_rad=commands.aileron_rad,
-            rudder_cmd_rad=commands.rudder_rad,
-            elevator_rad=row[POSITION_PROPERTIES[0]],
-            aileron_rad=row[POSITION_PROPERTIES[1]],
-            rudder_rad=row[POSITION_PROPERTIES[2]],
-            rudder_limit_rad=row[RUDDER_LIMIT_PROPERTY],
-        )
+    def _read(self, commands: list[tuple[float, float, float]]) -> State:
+        """The State, built case by case in plain floats (JSBSim cases are stepped one by one anyway)."""
+        time_s = sample_time_s(self._steps, self.dt_s)
+        columns = []
+        for nodes, (u0, w0, q0, theta0), command in zip(self._read_nodes, self._trim, commands):
+            (u, v, w, p, q, r, phi, theta, psi, h, vt, mach, vc, alpha, beta, wdot, z_lbs, mass, g,
+             elevator, aileron, rudder, rudder_limit) = [node.get_double_value() for node in nodes]
+            columns.append((
+                time_s, u, v, w, u - u0, w - w0, p, q - q0, r,
+                phi, theta, psi - 2 * math.pi if psi > math.pi else psi, theta - theta0,
+                h, vt, mach, vc, alpha, beta, wdot, -z_lbs / (mass * g),
+                *command,
+                elevator, aileron, rudder, rudder_limit,
+            ))
+        return State(np.array(columns, dtype=float).T)

@@ -102,7 +102,7 @@ class NativeBackend:
 
     def step(self, commands: Surfaces) -> State:
         state = self.state
-        commands = Surfaces(*(np.broadcast_to(np.asarray(c, dtype=float), state.time_s.shape) for c in commands))
+        commands = Surfaces(*commands).for_cases(state.n_cases)
         surfaces = self._actuators.step(commands, state.vc_kts)
         x = self._x
         coefficients = self.schedule.lookup(state.mach, state.altitude_ft)
@@ -130,7 +130,7 @@ class NativeBackend:
         tas, big_u, mach, vc, big_w = air
         x = self._x
         n = x.shape[1]
-        return State(
+        return State.from_fields(
             time_s=np.full(n, sample_time_s(self._steps, self.dt_s)),
             u_fps=big_u,
             v_fps=x[1],

@@ -128,7 +128,7 @@ def simulate(
     controller.reset(state, dt)
     n_cases = state.n_cases
     n_steps = int(round(duration_s / dt))
-    record = {name: np.full((n_steps + 1, n_cases), np.nan) for name in STATE_FIELDS}
+    record = np.full((n_steps + 1, len(STATE_FIELDS), n_cases), np.nan)
     commands = {name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS}
     alive = np.ones(n_cases, dtype=bool)
     last_row = np.full(n_cases, n_steps)
@@ -144,8 +144,7 @@ def simulate(
     for k in range(n_steps + 1):
         for case, reason in _divergences(state, alive):
             stop(case, k, "diverged", reason)
-        for name in STATE_FIELDS:
-            record[name][k] = getattr(state, name)
+        record[k] = state.values
         t = sample_time_s(k, dt)
         command = scenario.command(t)
         for name in COMMAND_FIELDS:
@@ -153,7 +152,7 @@ def simulate(
         if k == n_steps or not alive.any():
             break
         surfaces = controller.update(t, state, command)
-        surfaces = Surfaces(*(np.broadcast_to(np.asarray(s, dtype=float), (n_cases,)) for s in surfaces))
+        surfaces = Surfaces(*surfaces).for_cases(n_cases)
         finite = np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad) & np.isfinite(surfaces.rudder_rad)
         for case in np.nonzero(alive & ~finite)[0]:
             stop(int(case), k, "nonfinite-command", f"controller '{controller.name}' returned a non-finite surface command")
@@ -187,7 +186,7 @@ def _envelope(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> 
 def _case_result(i, record, commands, last_row, status, stop, backend, controller, scenario, point,
                  duration_s, seed) -> Result:
     rows = slice(0, last_row + 1)
-    data = pd.DataFrame({name: record[name][rows, i] for name in STATE_FIELDS})
+    data = pd.DataFrame(record[rows, :, i], columns=list(STATE_FIELDS))
     for name in COMMAND_FIELDS:
         data[name] = commands[name][rows]
     ref = backend.references[i]

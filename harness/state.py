@@ -12,55 +12,57 @@ def sample_time_s(k: int, dt_s: float) -> float:
     return round(k * dt_s, 9)
 
 
-@dataclass(frozen=True)
-class State:
-    """The aircraft state of N cases, each field an array of shape (N,), units in the names.
+STATE_FIELDS = (
+    "time_s",
+    "u_fps", "v_fps", "w_fps", "u_pert_fps", "w_pert_fps",
+    "p_rad_s", "q_rad_s", "r_rad_s",
+    "phi_rad", "theta_rad", "psi_rad", "theta_pert_rad",
+    "altitude_ft", "tas_fps", "mach", "vc_kts", "alpha_rad", "beta_rad",
+    "wdot_fps2", "nz_g",
+    "elevator_cmd_rad", "aileron_cmd_rad", "rudder_cmd_rad",
+    "elevator_rad", "aileron_rad", "rudder_rad", "rudder_limit_rad",
+)
+STATE_INDEX = {name: i for i, name in enumerate(STATE_FIELDS)}
 
-    Velocities are body-axis components; ``*_pert_*`` are perturbations from the run's reference
-    (trim) condition, the u, w and theta of the thesis's equations. Surface fields are
+
+class State:
+    """The aircraft state of N cases: one array of shape (len(STATE_FIELDS), N), a row per field.
+
+    Each field is read as an attribute (``state.q_rad_s``, an array of shape (N,)); units are in
+    the names. Velocities are body-axis components; ``*_pert_*`` are perturbations from the run's
+    reference (trim) condition, the u, w and theta of the thesis's equations. Surface fields are
     perturbations from the trim deflection. ``wdot_fps2`` and ``nz_g`` come from the start of the
-    step that led to this state (as JSBSim's ``accelerations/wdot-ft_sec2``).
+    step that led to this state (as JSBSim's ``accelerations/wdot-ft_sec2``). Treat a State as
+    read-only: backends make a new one every step.
     """
 
-    time_s: np.ndarray
-    u_fps: np.ndarray
-    v_fps: np.ndarray
-    w_fps: np.ndarray
-    u_pert_fps: np.ndarray
-    w_pert_fps: np.ndarray
-    p_rad_s: np.ndarray
-    q_rad_s: np.ndarray
-    r_rad_s: np.ndarray
-    phi_rad: np.ndarray
-    theta_rad: np.ndarray
-    psi_rad: np.ndarray
-    theta_pert_rad: np.ndarray
-    altitude_ft: np.ndarray
-    tas_fps: np.ndarray
-    mach: np.ndarray
-    vc_kts: np.ndarray
-    alpha_rad: np.ndarray
-    beta_rad: np.ndarray
-    wdot_fps2: np.ndarray
-    nz_g: np.ndarray
-    elevator_cmd_rad: np.ndarray
-    aileron_cmd_rad: np.ndarray
-    rudder_cmd_rad: np.ndarray
-    elevator_rad: np.ndarray
-    aileron_rad: np.ndarray
-    rudder_rad: np.ndarray
-    rudder_limit_rad: np.ndarray
+    __slots__ = ("values",)
+
+    def __init__(self, values: np.ndarray):
+        self.values = values
+
+    @classmethod
+    def from_fields(cls, **fields: np.ndarray) -> "State":
+        missing = set(STATE_FIELDS) - set(fields)
+        if missing:
+            raise TypeError(f"State needs the fields {sorted(missing)}")
+        return cls(np.array([np.asarray(fields[name], dtype=float) for name in STATE_FIELDS]))
 
     @property
     def n_cases(self) -> int:
-        return len(self.time_s)
+        return self.values.shape[1]
 
     def case(self, i: int) -> "State":
         """Case i alone, as a State with N = 1."""
-        return State(**{name: getattr(self, name)[i : i + 1] for name in STATE_FIELDS})
+        return State(self.values[:, i : i + 1])
 
 
-STATE_FIELDS = tuple(f.name for f in fields(State))
+def _field(index: int, name: str) -> property:
+    return property(lambda self: self.values[index], doc=f"{name}, shape (N,)")
+
+
+for _i, _name in enumerate(STATE_FIELDS):
+    setattr(State, _name, _field(_i, _name))
 
 
 @dataclass(frozen=True)

@@ -61,6 +61,7 @@ def test_elevator_doublet_pitches_the_nose_as_mde_says():
     assert d["nz_g"].loc[1.5] < d["nz_g"].loc[0.5]  # Zde < 0 pushes the aircraft down, less load
 
 
+@pytest.mark.slow
 def test_derivatives_follow_the_current_mach_and_altitude():
     """The plant is parameter-varying: with the tables frozen at the initial point it flies differently."""
     point = point_by_name("approach")
@@ -76,6 +77,7 @@ def test_derivatives_follow_the_current_mach_and_altitude():
     assert np.max(np.abs(varying["q_rad_s"] - fixed["q_rad_s"])) > 1e-3 * np.max(np.abs(fixed["q_rad_s"]))
 
 
+@pytest.mark.slow
 def test_step_convergence_one_lookup_per_step_costs_little():
     """At the default 0.01 s step, q and phi agree with a 0.001 s run within 0.2 % of their peaks."""
     point = [point_by_name("cruise")]
@@ -88,6 +90,7 @@ def test_step_convergence_one_lookup_per_step_costs_little():
         assert np.max(np.abs(coarse[column] - fine[column])) < 0.02 * peak, column
 
 
+@pytest.mark.slow
 def test_thesis_and_full_equations_agree_for_small_and_differ_for_large_motion():
     point = [point_by_name("cruise")]
     small = {eq: _run(point, "aileron-doublet", eq, 10.0)[0].data for eq in ("thesis", "full")}
