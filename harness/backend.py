@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Protocol, Sequence
 
 from harness.actuators import Surfaces
+from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition
 from harness.state import State
 
@@ -32,3 +33,26 @@ class Backend(Protocol):
     def options(self) -> dict:
         """The backend's settings, for a run's metadata."""
         ...
+
+
+class BackendBase:
+    """What the two backends share: the current state and the per-case reference conditions."""
+
+    def __init__(self):
+        self._state: State | None = None
+        self._references: list[ReferenceCondition] = []
+
+    @property
+    def references(self) -> list[ReferenceCondition]:
+        return self._references
+
+    @property
+    def state(self) -> State:
+        if self._state is None:
+            raise RuntimeError("reset() the backend before reading its state")
+        return self._state
+
+    @staticmethod
+    def check_points(points: Sequence[FlightPoint]) -> None:
+        if len(points) == 0:
+            raise HarnessError("A batch needs at least one flight point.")

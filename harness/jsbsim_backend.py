@@ -20,6 +20,7 @@ import numpy as np
 
 from harness.actuators import Surfaces, actuator_specs
 from harness.aircraft_data import AIRCRAFT_NAME, aircraft_root
+from harness.backend import BackendBase
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
 from harness.jsbsim_model import (
@@ -111,32 +112,21 @@ def level_flight_pitch_rate(reference: ReferenceCondition) -> float:
     return -reference.tas_fps / (EARTH_RADIUS_FT + reference.point.altitude_ft)
 
 
-class JSBSimBackend:
+class JSBSimBackend(BackendBase):
     """N cases, one FGFDMExec each, stepped in turn."""
 
     name = "jsbsim"
 
     def __init__(self, dt_s: float = DEFAULT_DT_S, aircraft_root_dir: Path | str | None = None):
+        super().__init__()
         check_step(float(dt_s), actuator_specs())
         self.dt_s = float(dt_s)
         self._jsbsim = _quiet_jsbsim()
         self.root = validate_aircraft_root(Path(aircraft_root_dir) if aircraft_root_dir else aircraft_root())
         self._fdms: list = []
-        self._references: list[ReferenceCondition] = []
-        self._state: State | None = None
 
     def options(self) -> dict:
         return {"aircraft_root": str(self.root), "dt_s": self.dt_s, "jsbsim": self._jsbsim.__version__}
-
-    @property
-    def references(self) -> list[ReferenceCondition]:
-        return self._references
-
-    @property
-    def state(self) -> State:
-        if self._state is None:
-            raise RuntimeError("reset() the backend before reading its state")
-        return self._state
 
     def _new_fdm(self, reference: ReferenceCondition, q0: float):
         fdm = self._jsbsim.FGFDMExec(str(self.root))
@@ -159,8 +149,7 @@ class JSBSimBackend:
         return fdm
 
     def reset(self, points: Sequence[FlightPoint]) -> State:
-        if len(points) == 0:
-            raise HarnessError("A batch needs at least one flight point.")
+        self.check_points(points)
         self._references = reference_conditions(list(points))
         self._q0 = np.array([level_flight_pitch_rate(r) for r in self._references])
         self._fdms = [self._new_fdm(r, q0) for r, q0 in zip(self._references, self._q0)]

@@ -15,10 +15,11 @@ import numpy as np
 
 from harness.actuators import ActuatorBank, Surfaces, actuator_specs, max_step_s
 from harness.aircraft_data import ScheduleTable, default_schedule
+from harness.backend import BackendBase
 from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
 from harness.equations import EQUATION_VARIANTS, N_STATES, ReferenceArrays, state_rates
 from harness.errors import HarnessError
-from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
+from harness.flight_points import FlightPoint, reference_conditions
 from harness.state import State, sample_time_s
 
 DEFAULT_DT_S = 0.01
@@ -34,7 +35,7 @@ def check_step(dt_s: float, specs) -> None:
         )
 
 
-class NativeBackend:
+class NativeBackend(BackendBase):
     """N independent B747 cases in lockstep on numpy arrays (N = 1 is a single run)."""
 
     name = "native"
@@ -48,31 +49,19 @@ class NativeBackend:
     ):
         if equations not in EQUATION_VARIANTS:
             raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
+        super().__init__()
         check_step(float(dt_s), actuator_specs(rudder_variant))
         self.dt_s = float(dt_s)
         self.equations = equations
         self.rudder_variant = rudder_variant
         self.schedule = default_schedule() if schedule is None else schedule
         self._actuators: ActuatorBank | None = None
-        self._state: State | None = None
-        self._references: list[ReferenceCondition] = []
 
     def options(self) -> dict:
         return {"equations": self.equations, "rudder_variant": self.rudder_variant, "dt_s": self.dt_s}
 
-    @property
-    def references(self) -> list[ReferenceCondition]:
-        return self._references
-
-    @property
-    def state(self) -> State:
-        if self._state is None:
-            raise RuntimeError("reset() the backend before reading its state")
-        return self._state
-
     def reset(self, points: Sequence[FlightPoint]) -> State:
-        if len(points) == 0:
-            raise HarnessError("A batch needs at least one flight point.")
+        self.check_points(points)
         refs = reference_conditions(list(points), self.schedule)
         n = len(refs)
 

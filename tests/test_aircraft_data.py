@@ -105,19 +105,21 @@ def test_missing_column_is_named(data_copy):
         load_conditions(data_copy)
 
 
-def test_non_numeric_cell_names_file_column_and_row(data_copy):
-    frame = pd.read_csv(data_copy / "derivatives.csv", comment="#", dtype=str, keep_default_na=False)
-    frame.loc[frame["id"] == "CR2144_FC6", "Mq"] = "-0.5x35"
-    (data_copy / "derivatives.csv").write_text("# comment\n" + frame.to_csv(index=False))
-    with pytest.raises(HarnessError, match=r"derivatives.csv, column 'Mq', row 'CR2144_FC6': '-0.5x35' is not a number"):
-        load_conditions(data_copy)
+def _set_cell(path, row_id, column, text):
+    frame = pd.read_csv(path, comment="#", dtype=str, keep_default_na=False)
+    frame.loc[frame["id"] == row_id, column] = text
+    path.write_text("# comment\n" + frame.to_csv(index=False))
 
 
-def test_blank_required_cell_is_refused(data_copy):
-    frame = pd.read_csv(data_copy / "flight_conditions.csv", comment="#", dtype=str, keep_default_na=False)
-    frame.loc[frame["id"] == "CR2144_FC3", "alpha_trim_deg"] = ""
-    (data_copy / "flight_conditions.csv").write_text("# comment\n" + frame.to_csv(index=False))
-    with pytest.raises(HarnessError, match=r"column 'alpha_trim_deg', row 'CR2144_FC3'"):
+@pytest.mark.parametrize("file_name, row_id, column, text, message", [
+    ("derivatives.csv", "CR2144_FC6", "Mq", "-0.5x35",
+     r"derivatives.csv, column 'Mq', row 'CR2144_FC6': '-0.5x35' is not a number"),
+    ("flight_conditions.csv", "CR2144_FC3", "alpha_trim_deg", "",
+     r"flight_conditions.csv, column 'alpha_trim_deg', row 'CR2144_FC3': '' is not a number"),
+])
+def test_bad_cell_names_file_column_and_row(data_copy, file_name, row_id, column, text, message):
+    _set_cell(data_copy / file_name, row_id, column, text)
+    with pytest.raises(HarnessError, match=message):
         load_conditions(data_copy)
 
 
