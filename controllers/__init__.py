@@ -3,10 +3,17 @@
 from __future__ import annotations
 
 from controllers.base import Controller, Parameter
+from controllers.adaptive_ndi import AdaptiveNDI
+from controllers.classical import CLASSICAL_CONTROLLERS
+from controllers.do_smc import DO_SMC_CONTROLLERS
+from controllers.ndi import NDI_CONTROLLERS
 from controllers.open_loop import OpenLoop
+from controllers.smc import SMC_CONTROLLERS
 from harness.errors import HarnessError
 
-BUILTIN_CONTROLLERS: dict[str, type[Controller]] = {cls.name: cls for cls in (OpenLoop,)}
+BUILTIN_CONTROLLERS: dict[str, type[Controller]] = {
+    cls.name: cls for cls in (OpenLoop, *CLASSICAL_CONTROLLERS, *NDI_CONTROLLERS, *SMC_CONTROLLERS, AdaptiveNDI, *DO_SMC_CONTROLLERS)
+}
 
 
 def make_controller(name: str, params: dict[str, object] | None = None) -> Controller:

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar, Mapping
 
+import numpy as np
+
 from harness.actuators import Surfaces
 from harness.errors import HarnessError
 from harness.state import Command, State
@@ -19,10 +21,12 @@ from harness.state import Command, State
 
 @dataclass(frozen=True)
 class Parameter:
-    """A controller parameter: its default (which fixes its type) and what it means, with units."""
+    """A controller parameter: its default (which fixes its type), what it means (with units), and
+    whether the law needs it positive."""
 
     default: float | str
     description: str
+    positive: bool = False
 
     def parse(self, controller: str, name: str, value: object) -> float | str:
         if isinstance(self.default, str):
@@ -33,6 +37,9 @@ class Parameter:
             raise HarnessError(f"Parameter {name}={value!r} of controller '{controller}' is not a number.") from None
         if not math.isfinite(number):
             raise HarnessError(f"Parameter {name}={value} of controller '{controller}' must be finite.")
+        if self.positive and number <= 0:
+            raise HarnessError(f"Parameter {name}={value} of controller '{controller}' must be positive "
+                               f"({self.description}).")
         return number
 
 
@@ -41,6 +48,7 @@ class Controller:
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
+    equations: ClassVar[str] = ""  # the thesis equations the law implements, e.g. "(7.4), (7.18)"
     parameters: ClassVar[Mapping[str, Parameter]] = {}
 
     def __init__(self, **params: object):
@@ -60,3 +68,8 @@ class Controller:
 
     def update(self, t_s: float, state: State, command: Command) -> Surfaces:
         raise NotImplementedError
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """Internal signals worth keeping (estimates, surfaces), arrays of shape (N,), read after
+        every update and recorded by the runner as extra columns. Units in the names."""
+        return {}

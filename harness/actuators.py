@@ -153,10 +153,18 @@ class RudderLimitSchedule:
         return np.interp(vc_kts, self.vc_kts, self.limit_rad)
 
 
-class ActuatorBank:
-    """Elevator, aileron and rudder of N cases, stepped together once per simulation step."""
+ACTUATOR_MODELS = ("thesis", "ideal")
 
-    def __init__(self, dt_s: float, n_cases: int, rudder_variant: str = "thesis"):
+
+class ActuatorBank:
+    """Elevator, aileron and rudder of N cases, stepped together once per simulation step.
+
+    ``model="ideal"`` makes every surface follow its command at once, without limits: for tests of
+    control laws against their desired dynamics (the thesis's inversions ignore the actuators).
+    """
+
+    def __init__(self, dt_s: float, n_cases: int, rudder_variant: str = "thesis", model: str = "thesis"):
+        self.ideal = model == "ideal"
         self.specs = actuator_specs(rudder_variant)
         self.rudder_limit = RudderLimitSchedule()
         self._actuators = [Actuator(self.specs[s], dt_s, n_cases) for s in SURFACES]
@@ -172,5 +180,7 @@ class ActuatorBank:
         return Surfaces(self._fixed_limits[0], self._fixed_limits[1], self.rudder_limit(vc_kts))
 
     def step(self, commands: Surfaces, vc_kts: np.ndarray) -> Surfaces:
+        if self.ideal:
+            return commands
         limits = self.limits(vc_kts)
         return Surfaces(*(a.step(c, lim) for a, c, lim in zip(self._actuators, commands, limits)))

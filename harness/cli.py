@@ -109,6 +109,7 @@ def make_backend(args):
 
 def cmd_run(args) -> int:
     from controllers import make_controller
+    from harness.disturbance import add_true_disturbance
     from harness.plotting import plot_result
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
@@ -118,6 +119,7 @@ def cmd_run(args) -> int:
     controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
     backend = make_backend(args)
     result = simulate(backend, controller, scenario, [point], args.duration_s)[0]
+    add_true_disturbance(result, controller)
 
     out = Path(args.out)
     try:
@@ -242,6 +244,58 @@ def cmd_script(args) -> int:
     return 0 if case["pass"] else 1
 
 
+def cmd_controllers(args) -> int:
+    from controllers import BUILTIN_CONTROLLERS
+
+    listing = [{"name": name, "parameters": {k: p.default for k, p in cls.parameters.items()},
+                "equations": cls.equations, "description": cls.description}
+               for name, cls in BUILTIN_CONTROLLERS.items()]
+    if args.json:
+        print(json.dumps(listing, indent=2))
+        return 0
+    for entry in listing:
+        params = ", ".join(f"{k}={v}" for k, v in entry["parameters"].items()) or "-"
+        print(f"{entry['name']:<22} {entry['description']}\n{'':<22} thesis {entry['equations'] or '-'}; {params}")
+    return 0
+
+
+def cmd_classical(args) -> int:
+    from controllers.classical import classical_figures
+
+    figures = classical_figures()
+    if args.json:
+        print(json.dumps(_json_safe(figures), indent=2))
+        return 0
+    print(f"Chapter 3 laws on the linear model at {figures['design_point']}")
+    for law in ("pitch_rate_feedback", "pi_pole_placement", "cstar"):
+        print(f"\n{law}")
+        for key, value in figures[law].items():
+            if isinstance(value, dict):
+                text = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items())
+                print(f"  {key:<22} {text}")
+            else:
+                print(f"  {key:<22} {value:.6g}" if isinstance(value, float) else f"  {key:<22} {value}")
+    return 0
+
+
+def cmd_zero_dynamics(args) -> int:
+    from controllers.zero_dynamics import zero_dynamics
+    from harness.flight_points import named_points
+
+    report = {name: zero_dynamics(point) for name, point in named_points().items()}
+    if args.json:
+        print(json.dumps(_json_safe(report), indent=2))
+        return 0
+    print("Zero dynamics of the NDI inversions (outputs held at zero); eigenvalues in 1/s")
+    for name, z in report.items():
+        for mode in ("longitudinal", "lateral"):
+            v = z[mode]
+            values = ", ".join(f"{re:.4g}" + (f"{im:+.4g}j" if im else "") for re, im in v["eigenvalues"])
+            print(f"  {name:<9} {mode:<12} {'stable' if v['stable'] else 'NOT stable':<10} "
+                  f"({v['zeros_at_origin']} at the origin)  {values}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from harness.equations import EQUATION_VARIANTS
     from harness.native import DEFAULT_DT_S
@@ -294,6 +348,18 @@ def build_parser() -> argparse.ArgumentParser:
     script.add_argument("--out", default="script-check", help="folder for the CSV and plots (default ./script-check)")
     script.add_argument("--json", action="store_true", help="print one JSON object")
     script.set_defaults(func=cmd_script)
+
+    listing = sub.add_parser("controllers", help="list the controllers with their parameters and defaults")
+    listing.add_argument("--json", action="store_true", help="print one JSON list")
+    listing.set_defaults(func=cmd_controllers)
+
+    classical = sub.add_parser("classical", help="the thesis's chapter-3 laws on the FC8 linear model")
+    classical.add_argument("--json", action="store_true", help="print one JSON object")
+    classical.set_defaults(func=cmd_classical)
+
+    zero = sub.add_parser("zero-dynamics", help="zero dynamics of the NDI inversions at every named point")
+    zero.add_argument("--json", action="store_true", help="print one JSON object")
+    zero.set_defaults(func=cmd_zero_dynamics)
 
     linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
     _add_point_options(linear, None)

@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.actuators import ActuatorBank, Surfaces, actuator_specs, max_step_s
+from harness.actuators import ACTUATOR_MODELS, ActuatorBank, Surfaces, actuator_specs, max_step_s
 from harness.aircraft_data import ScheduleTable, default_schedule
 from harness.backend import BackendBase
 from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
@@ -46,6 +46,7 @@ class NativeBackend(BackendBase):
         equations: str = "thesis",
         rudder_variant: str = "thesis",
         schedule: ScheduleTable | None = None,
+        actuators: str = "thesis",
     ):
         if equations not in EQUATION_VARIANTS:
             raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
@@ -54,11 +55,15 @@ class NativeBackend(BackendBase):
         self.dt_s = float(dt_s)
         self.equations = equations
         self.rudder_variant = rudder_variant
+        self.actuator_model = actuators
+        if actuators not in ACTUATOR_MODELS:
+            raise HarnessError(f"Unknown actuator model '{actuators}'; accepted: {', '.join(ACTUATOR_MODELS)}.")
         self.schedule = default_schedule() if schedule is None else schedule
         self._actuators: ActuatorBank | None = None
 
     def options(self) -> dict:
-        return {"equations": self.equations, "rudder_variant": self.rudder_variant, "dt_s": self.dt_s}
+        return {"equations": self.equations, "rudder_variant": self.rudder_variant, "actuators": self.actuator_model,
+                "dt_s": self.dt_s}
 
     def reset(self, points: Sequence[FlightPoint]) -> State:
         self.check_points(points)
@@ -73,7 +78,7 @@ class NativeBackend(BackendBase):
             column("u_fps"), column("w_fps"), column("theta_rad"),
             column("Ix_slugft2"), column("Iy_slugft2"), column("Iz_slugft2"), column("Ixz_slugft2"),
         )
-        self._actuators = ActuatorBank(self.dt_s, n, self.rudder_variant)
+        self._actuators = ActuatorBank(self.dt_s, n, self.rudder_variant, self.actuator_model)
         zeros = np.zeros(n)
         self._actuators.reset(Surfaces(zeros, zeros, zeros))
         self._x = np.zeros((N_STATES, n))

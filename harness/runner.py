@@ -130,6 +130,7 @@ def simulate(
     n_steps = int(round(duration_s / dt))
     record = np.full((n_steps + 1, len(STATE_FIELDS), n_cases), np.nan)
     commands = {name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS}
+    signals: dict[str, np.ndarray] = {}  # the controller's own signals, recorded after each update
     alive = np.ones(n_cases, dtype=bool)
     last_row = np.full(n_cases, n_steps)
     stops: list[dict | None] = [None] * n_cases
@@ -152,6 +153,8 @@ def simulate(
         if k == n_steps or not alive.any():
             break
         surfaces = controller.update(t, state, command)
+        for name, value in controller.signals().items():
+            signals.setdefault(name, np.full((n_steps + 1, n_cases), np.nan))[k] = value
         surfaces = Surfaces(*surfaces).for_cases(n_cases)
         finite = np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad) & np.isfinite(surfaces.rudder_rad)
         for case in np.nonzero(alive & ~finite)[0]:
@@ -163,8 +166,8 @@ def simulate(
             state = backend.step(surfaces)
 
     return [
-        _case_result(i, record, commands, last_row[i], statuses[i], stops[i], backend, controller, scenario,
-                     points[i], duration_s, seed)
+        _case_result(i, record, commands, signals, last_row[i], statuses[i], stops[i], backend, controller,
+                     scenario, points[i], duration_s, seed)
         for i in range(n_cases)
     ]
 
@@ -183,12 +186,14 @@ def _envelope(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> 
     }
 
 
-def _case_result(i, record, commands, last_row, status, stop, backend, controller, scenario, point,
+def _case_result(i, record, commands, signals, last_row, status, stop, backend, controller, scenario, point,
                  duration_s, seed) -> Result:
     rows = slice(0, last_row + 1)
     data = pd.DataFrame(record[rows, :, i], columns=list(STATE_FIELDS))
     for name in COMMAND_FIELDS:
         data[name] = commands[name][rows]
+    for name, values in signals.items():
+        data[name] = values[rows, i]
     ref = backend.references[i]
     metadata = {
         "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},

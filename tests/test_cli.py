@@ -51,7 +51,7 @@ def test_run_by_mach_and_altitude_with_params(capsys, tmp_path):
     summary = json.loads(out)
     assert code == 0 and "png" not in summary
     assert summary["metadata"]["backend"] == {"name": "native", "equations": "full", "rudder_variant": "thesis",
-                                              "dt_s": 0.005}
+                                              "actuators": "thesis", "dt_s": 0.005}
     assert summary["metadata"]["scenario"]["params"]["amplitude_deg"] == 1.0
 
 

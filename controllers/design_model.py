@@ -1,0 +1,99 @@
+"""What a controller knows of the aircraft: the derivatives and trim at its design point.
+
+The thesis designs every law at one point (cruise, section 7.6) with the derivatives held there;
+the plant's derivatives then drift away from them as Mach and altitude change, which is the
+uncertainty the laws must cope with. A design point is a named flight point or ``MACH/ALTITUDE_FT``.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from harness.aircraft_data import default_schedule
+from harness.atmosphere import gravity_fps2
+from harness.errors import HarnessError
+from harness.flight_points import FlightPoint, named_points, point_at, point_by_name, reference_condition
+from harness.state import State
+
+
+def design_point(text: str) -> FlightPoint:
+    """A named point (``cruise``, ``FC8``) or ``MACH/ALTITUDE_FT`` inside the data envelope."""
+    if "/" in text:
+        mach_text, _, altitude_text = text.partition("/")
+        try:
+            mach, altitude_ft = float(mach_text), float(altitude_text)
+        except ValueError:
+            raise HarnessError(
+                f"Design point '{text}' is not understood; give a point name ({', '.join(named_points())}) "
+                "or MACH/ALTITUDE_FT such as 0.8/40000."
+            ) from None
+        return point_at(mach, altitude_ft)
+    return point_by_name(text)
+
+
+class DesignModel:
+    """Derivatives, trim and inertia-coupling constants at one design point (plain floats)."""
+
+    def __init__(self, point: FlightPoint):
+        self.point = point
+        self.reference = reference_condition(point)
+        self.d = default_schedule().lookup_named(point.mach, point.altitude_ft)
+        ix, iy, iz, ixz = (self.d[k] for k in ("Ix_slugft2", "Iy_slugft2", "Iz_slugft2", "Ixz_slugft2"))
+        gamma = ix * iz - ixz**2
+        # thesis (6.21)-(6.22): the inertia-coupling terms of q-dot, p-dot and r-dot
+        self.q_pr, self.q_rr_pp = (iz - ix) / iy, ixz / iy
+        self.p_pq, self.p_qr = ixz * (ix - iy + iz) / gamma, (iz * (iy - iz) - ixz**2) / gamma
+        self.r_pq, self.r_qr = (ix * (ix - iy) + ixz**2) / gamma, -ixz * (ix - iy + iz) / gamma
+
+    # -- longitudinal, thesis (7.4): q-dot = f_q + Mde de ------------------------------------------
+    def f_q(self, state: State) -> np.ndarray:
+        d = self.d
+        p, r = state.p_rad_s, state.r_rad_s
+        return (d["Mu"] * state.u_pert_fps + d["Mwdot"] * state.wdot_fps2 + d["Mw"] * state.w_pert_fps
+                + d["Mq"] * state.q_rad_s + self.q_pr * p * r + self.q_rr_pp * (r * r - p * p))
+
+    @property
+    def g_q(self) -> float:
+        return self.d["Mde"]
+
+    # -- the same with w-dot eliminated, thesis (8.24) / (9.31) ---------------------------------------
+    @property
+    def a44(self) -> float:
+        """q-dot per q of the reduced model: Mq + Mwdot (Zq + U0) / (1 - Zwdot)."""
+        d = self.d
+        return d["Mq"] + d["Mwdot"] * (d["Zq"] + self.reference.u_fps) / (1.0 - d["Zwdot"])
+
+    @property
+    def g_q_reduced(self) -> float:
+        """q-dot per elevator of the reduced model: Mde + Mwdot Zde / (1 - Zwdot)."""
+        d = self.d
+        return d["Mde"] + d["Mwdot"] * d["Zde"] / (1.0 - d["Zwdot"])
+
+    def f_x1(self, state: State) -> np.ndarray:
+        """f*(x1) of (9.31): the u, w and theta terms of the reduced q-dot equation."""
+        d = self.d
+        k = d["Mwdot"] / (1.0 - d["Zwdot"])
+        g_sin = float(gravity_fps2(self.point.altitude_ft)) * math.sin(self.reference.theta_rad)
+        return ((d["Mu"] + k * d["Zu"]) * state.u_pert_fps + (d["Mw"] + k * d["Zw"]) * state.w_pert_fps
+                - k * g_sin * state.theta_pert_rad)
+
+    # -- lateral, thesis (7.4): [p-dot, r-dot] = f + G [da, dr] ---------------------------------------
+    def f_pr(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        d = self.d
+        p, q, r, beta = state.p_rad_s, state.q_rad_s, state.r_rad_s, state.beta_rad
+        f_p = d["Lbeta_p"] * beta + d["Lp_p"] * p + d["Lr_p"] * r + self.p_pq * p * q + self.p_qr * q * r
+        f_r = d["Nbeta_p"] * beta + d["Np_p"] * p + d["Nr_p"] * r + self.r_pq * p * q + self.r_qr * q * r
+        return f_p, f_r
+
+    @property
+    def g_lateral(self) -> np.ndarray:
+        d = self.d
+        return np.array([[d["Lda_p"], d["Ldr_p"]], [d["Nda_p"], d["Ndr_p"]]])
+
+
+@lru_cache(maxsize=64)
+def design_model(text: str) -> DesignModel:
+    return DesignModel(design_point(text))

@@ -1,0 +1,46 @@
+"""The true pitch disturbance of a run, beside a disturbance observer's estimate (thesis section 9.5).
+
+d = delta_f + delta_g de (9.31) is what the plant's pitch acceleration has that the controller's design
+model lacks. The native plant knows its own: q-dot is recomputed from the recorded state with the
+plant's equations and the derivatives at each sample's Mach and altitude; d is that minus the design
+model's q-dot (the controller's ``nominal_q_dot``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from harness.aircraft_data import default_schedule
+from harness.atmosphere import gravity_fps2
+from harness.equations import ReferenceArrays, state_rates
+from harness.flight_points import FlightPoint, reference_condition
+from harness.runner import Result
+from harness.state import STATE_FIELDS, State
+
+_PLANT_STATE = ("u_pert_fps", "v_fps", "w_pert_fps", "p_rad_s", "q_rad_s", "r_rad_s", "phi_rad", "theta_rad",
+                "psi_rad", "altitude_ft")
+
+
+def plant_pitch_acceleration(result: Result) -> np.ndarray:
+    """q-dot (rad/s^2) of the native plant at every recorded sample, the samples taken as a batch."""
+    data = result.data
+    meta = result.metadata
+    point = FlightPoint(meta["point"]["mach"], meta["point"]["altitude_ft"])
+    ref = reference_condition(point)
+    n = len(data)
+    arrays = ReferenceArrays.from_inertias(*(np.full(n, v) for v in (
+        ref.u_fps, ref.w_fps, ref.theta_rad, ref.Ix_slugft2, ref.Iy_slugft2, ref.Iz_slugft2, ref.Ixz_slugft2)))
+    x = data[list(_PLANT_STATE)].to_numpy().T
+    surfaces = tuple(data[f"{s}_rad"].to_numpy() for s in ("elevator", "aileron", "rudder"))
+    coefficients = default_schedule().lookup(data["mach"].to_numpy(), data["altitude_ft"].to_numpy())
+    equations = meta["backend"].get("equations", "thesis")
+    rates = state_rates(x, coefficients, surfaces, arrays, gravity_fps2(data["altitude_ft"].to_numpy()), equations)[0]
+    return rates[4]
+
+
+def add_true_disturbance(result: Result, controller) -> None:
+    """Add the column ``disturbance_true_rad_s2`` when the controller has a design model of q-dot."""
+    if not hasattr(controller, "nominal_q_dot") or result.metadata["backend"]["name"] != "native":
+        return
+    state = State(result.data[list(STATE_FIELDS)].to_numpy().T)
+    result.data["disturbance_true_rad_s2"] = plant_pitch_acceleration(result) - controller.nominal_q_dot(state)
