@@ -204,21 +204,36 @@ def _write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
     csv_path = out / f"{stem}.csv"
     pd.DataFrame(rows).to_csv(csv_path, index=False)
     for case in cases:
-        native, jsbsim = runs[(case["point"], case["scenario"])]
-        plot_comparison(native, jsbsim, case, out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}.png")
+        native, jsbsim = runs[(case["point"], case["scenario"], case["controller"])]
+        plot_comparison(native, jsbsim, case,
+                        out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}.png")
     return csv_path
 
 
 def cmd_crosscheck(args) -> int:
-    from harness.crosscheck import DEFAULT_POINTS, DEFAULT_SCENARIOS, crosscheck
+    from controllers import make_controller
+    from harness.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, crosscheck
     from harness.flight_points import point_by_name
     from harness.scenarios import scenario_by_name
 
     points = [point_by_name(name) for name in (args.point or DEFAULT_POINTS)]
-    scenarios = args.scenario or list(DEFAULT_SCENARIOS)
-    for name in scenarios:
-        scenario_by_name(name)
-    cases, runs = crosscheck(points, scenarios, args.controller, args.dt_s, args.aircraft_root, args.duration_s)
+    if args.controller is None:
+        # the default: the open-loop doublets (or the scenarios given), then the closed-loop cases
+        plan = [("none", args.scenario or list(DEFAULT_SCENARIOS))]
+        if not args.scenario:
+            plan += [(controller, [scenario]) for controller, scenario in DEFAULT_CLOSED_LOOP]
+    else:
+        plan = [(args.controller, args.scenario or list(DEFAULT_SCENARIOS))]
+    for controller, scenarios in plan:
+        make_controller(controller)
+        for name in scenarios:
+            scenario_by_name(name)
+    cases, runs = [], {}
+    for controller, scenarios in plan:
+        more_cases, more_runs = crosscheck(points, scenarios, controller, args.dt_s, args.aircraft_root,
+                                           args.duration_s)
+        cases += more_cases
+        runs.update(more_runs)
     csv_path = _write_cases(cases, runs, Path(args.out), "crosscheck")
     passed = all(c["pass"] for c in cases)
     if args.json:
@@ -234,7 +249,7 @@ def cmd_script(args) -> int:
     from harness.scripted import check_script
 
     case, native, scripted = check_script(Path(args.script), args.aircraft_root)
-    runs = {(case["point"], case["scenario"]): (native, scripted)}
+    runs = {(case["point"], case["scenario"], case["controller"]): (native, scripted)}
     csv_path = _write_cases([case], runs, Path(args.out), Path(args.script).stem)
     if args.json:
         print(json.dumps(_json_safe({"pass": case["pass"], "csv": str(csv_path), "cases": [case]}), indent=2))
@@ -334,7 +349,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="flight points (default climb cruise descent approach)")
     check.add_argument("--scenario", nargs="+", action="extend", metavar="NAME",
                        help="scenarios (default elevator-doublet aileron-doublet rudder-doublet)")
-    check.add_argument("--controller", default="none", help="controller of every case (default none: open loop)")
+    check.add_argument("--controller", default=None,
+                       help="controller of every case (default: none, open loop, for the doublets, then do-smc-p "
+                            "with q-step and ndi-lateral-p with p-step)")
     check.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
     check.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step of both (default {DEFAULT_DT_S} s)")
     check.add_argument("--aircraft-root", default=None, metavar="DIR", help="JSBSim root (default: the packaged one)")

@@ -49,6 +49,18 @@ TOLERANCES = {
     "rudder_rad": SignalTolerance(1e-3, 1e-6),
 }
 SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
+# In a closed loop the controller sees JSBSim's state one frame late: the extra frame of latency inside
+# the loop (which the open-loop cases do not have) widens the rates' and the surfaces' differences.
+# Surfaces stay unshifted: the command steps reach both at once, and only the feedback part lags.
+CLOSED_LOOP_TOLERANCES = {
+    **TOLERANCES,
+    "q_rad_s": SignalTolerance(3.0, 1e-4),
+    "p_rad_s": SignalTolerance(3.0, 1e-4),
+    "r_rad_s": SignalTolerance(3.0, 1e-4),
+    **{name: SignalTolerance(2.0, 1e-5) for name in ("elevator_rad", "aileron_rad", "rudder_rad")},
+}
+# closed-loop cases of the default cross-check: (controller, scenario)
+DEFAULT_CLOSED_LOOP = (("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"))
 DEFAULT_POINTS = ("climb", "cruise", "descent", "approach")
 DEFAULT_SCENARIOS = ("elevator-doublet", "aileron-doublet", "rudder-doublet")
 
@@ -62,8 +74,9 @@ def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool) -> tuple
     return native - native[0], jsbsim - jsbsim[0]
 
 
-def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray) -> dict:
-    tolerance = TOLERANCES[name]
+def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray, closed_loop: bool = False) -> dict:
+    """One signal; ``closed_loop`` selects the closed-loop tolerances."""
+    tolerance = (CLOSED_LOOP_TOLERANCES if closed_loop else TOLERANCES)[name]
     x_native, x_jsbsim = aligned(np.asarray(native, float), np.asarray(jsbsim, float), name not in SURFACE_SIGNALS)
     difference = x_jsbsim - x_native
     excursion = float(np.max(np.abs(x_native))) if len(x_native) else 0.0
@@ -83,9 +96,9 @@ def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray) -> dict:
     }
 
 
-def compare_results(native: Result, jsbsim: Result) -> dict:
+def compare_results(native: Result, jsbsim: Result, closed_loop: bool = False) -> dict:
     """One case: every signal of TOLERANCES, and the runs' own statuses."""
-    signals = {name: compare_signal(name, native.data[name].to_numpy(), jsbsim.data[name].to_numpy())
+    signals = {name: compare_signal(name, native.data[name].to_numpy(), jsbsim.data[name].to_numpy(), closed_loop)
                for name in TOLERANCES}
     ok = native.status == "ok" and jsbsim.status == "ok"
     return {
@@ -97,7 +110,7 @@ def compare_results(native: Result, jsbsim: Result) -> dict:
 
 def crosscheck(points: Sequence[FlightPoint], scenarios: Sequence[str], controller_name: str = "none",
                dt_s: float | None = None, aircraft_root_dir=None, duration_s: float | None = None) -> tuple[list[dict], dict]:
-    """Run every point x scenario on both backends; the comparison and the runs, by (point, scenario)."""
+    """Run every point x scenario on both backends; the comparison and the runs, by (point, scenario, controller)."""
     from controllers import make_controller
     from harness.jsbsim_backend import JSBSimBackend
     from harness.native import DEFAULT_DT_S, NativeBackend
@@ -114,7 +127,7 @@ def crosscheck(points: Sequence[FlightPoint], scenarios: Sequence[str], controll
                           make_controller(controller_name), scenario, points, duration_s)
         for point, n, j in zip(points, native, jsbsim):
             case = {"point": point.label, "scenario": scenario_name, "controller": controller_name,
-                    **compare_results(n, j)}
+                    **compare_results(n, j, closed_loop=controller_name != "none")}
             cases.append(case)
-            runs[(point.label, scenario_name)] = (n, j)
+            runs[(point.label, scenario_name, controller_name)] = (n, j)
     return cases, runs

@@ -13,7 +13,7 @@ from controllers import make_controller
 from controllers.base import Controller
 from harness.actuators import Actuator, Surfaces, actuator_specs
 from harness.aircraft_data import DERIVATIVES, aircraft_dir, aircraft_root, default_schedule
-from harness.crosscheck import DEFAULT_POINTS, DEFAULT_SCENARIOS, compare_results, crosscheck
+from harness.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, compare_results, crosscheck
 from harness.errors import HarnessError
 from harness.flight_points import point_by_name, reference_condition
 from harness.jsbsim_backend import JSBSimBackend
@@ -132,6 +132,17 @@ def test_crosscheck_passes_at_the_four_points():
         assert by_case[(point, "rudder-doublet")]["r_rad_s"]["excited"]
         for name in ("q_rad_s", "theta_rad"):
             assert by_case[(point, "elevator-doublet")][name]["pct_diff"] < 2.5
+
+
+@pytest.mark.slow
+def test_closed_loop_crosscheck_passes_at_the_four_points():
+    points = [point_by_name(n) for n in DEFAULT_POINTS]
+    for controller, scenario in DEFAULT_CLOSED_LOOP:
+        cases, _ = crosscheck(points, [scenario], controller)
+        failures = [(c["point"], name, round(v["pct_diff"], 3))
+                    for c in cases for name, v in c["signals"].items() if not v["pass"]]
+        assert not failures, controller
+        assert all(c["signals"]["q_rad_s" if scenario == "q-step" else "p_rad_s"]["excited"] for c in cases)
 
 
 class _RollingPullUp(Controller):
