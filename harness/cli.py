@@ -366,17 +366,14 @@ def build_parser() -> argparse.ArgumentParser:
     script.add_argument("--json", action="store_true", help="print one JSON object")
     script.set_defaults(func=cmd_script)
 
-    listing = sub.add_parser("controllers", help="list the controllers with their parameters and defaults")
-    listing.add_argument("--json", action="store_true", help="print one JSON list")
-    listing.set_defaults(func=cmd_controllers)
-
-    classical = sub.add_parser("classical", help="the thesis's chapter-3 laws on the FC8 linear model")
-    classical.add_argument("--json", action="store_true", help="print one JSON object")
-    classical.set_defaults(func=cmd_classical)
-
-    zero = sub.add_parser("zero-dynamics", help="zero dynamics of the NDI inversions at every named point")
-    zero.add_argument("--json", action="store_true", help="print one JSON object")
-    zero.set_defaults(func=cmd_zero_dynamics)
+    for name, func, text in (
+        ("controllers", cmd_controllers, "list the controllers with their parameters and defaults"),
+        ("classical", cmd_classical, "the thesis's chapter-3 laws on the FC8 linear model"),
+        ("zero-dynamics", cmd_zero_dynamics, "zero dynamics of the NDI inversions at every named point"),
+    ):
+        report = sub.add_parser(name, help=text)
+        report.add_argument("--json", action="store_true", help="print one JSON object")
+        report.set_defaults(func=func)
 
     linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
     _add_point_options(linear, None)
