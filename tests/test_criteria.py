@@ -1,0 +1,120 @@
+"""Handling-quality criteria pinned to analytic responses and to the standards' table values."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from harness import criteria
+from harness.criteria import (
+    cap_level,
+    civil_requirements,
+    delay_level,
+    dropback,
+    dutch_roll_level,
+    fit_equivalent_system,
+    phugoid_level,
+    roll_mode_level,
+    short_period_damping_level,
+    spiral_level,
+    table_7_2,
+)
+from harness.metrics import step_metrics
+
+
+def _second_order(zeta, omega, t):
+    _, y = control.step_response(control.tf([omega**2], [1, 2 * zeta * omega, omega**2]), T=t)
+    return y
+
+
+def test_table_7_2_on_second_order_systems():
+    t = np.arange(0, 30, 0.01)
+    slow = step_metrics(t, _second_order(0.7, 1.0, t), np.ones_like(t), (0.0, 30.0))  # peak 4.4 s
+    slower = step_metrics(t, _second_order(0.7, 0.35, t), np.ones_like(t), (0.0, 30.0))
+    assert all(table_7_2(slow).values())
+    verdict = table_7_2(slower)
+    assert verdict["rise_time_s"] is False and verdict["settling_time_5pct_s"] is True
+    oscillatory = step_metrics(t, _second_order(0.25, 2.0, t), np.ones_like(t), (0.0, 30.0))
+    assert oscillatory["overshoot_pct"] == pytest.approx(100 * math.exp(-math.pi * 0.25 / math.sqrt(1 - 0.0625)), abs=0.05)
+    assert table_7_2(oscillatory)["overshoot_pct"] is False  # 44 % > 37 %
+    overdamped = step_metrics(t, _second_order(1.5, 2.0, t), np.ones_like(t), (0.0, 30.0))
+    assert table_7_2(overdamped)["peak_time_s"] is True  # no peak: nothing to exceed
+    assert criteria.TABLE_7_2_LIMITS == {"delay_time_s": 2.6, "rise_time_s": 5.0, "peak_time_s": 5.3,
+                                         "settling_time_5pct_s": 16.7, "overshoot_pct": 37.0}
+
+
+def test_civil_requirements():
+    t = np.arange(0, 40, 0.01)
+    y = _second_order(0.9, 1.0, t)  # overshoot 0.15 %, 1 % settling about 5 s
+    m = step_metrics(t, y, np.ones_like(t), (0.0, 40.0))
+    verdict = civil_requirements(t, y, 1.0, 36000.0, m["rise_time_s"], m["overshoot_pct"])
+    assert verdict == {"rise_time": True, "settling_time_1pct": True, "overshoot": True, "control_activity": None}
+    y = _second_order(0.5, 1.0, t)  # 16 % overshoot: fails above 305 m, passes below
+    m = step_metrics(t, y, np.ones_like(t), (0.0, 40.0))
+    assert civil_requirements(t, y, 1.0, 36000.0, m["rise_time_s"], m["overshoot_pct"])["overshoot"] is False
+    assert civil_requirements(t, y, 1.0, 900.0, m["rise_time_s"], m["overshoot_pct"])["overshoot"] is True
+    assert civil_requirements(t, y, 1.0, 900.0, 1.0, 1.0, control_activity_pct=40.0)["control_activity"] is False
+
+
+@pytest.mark.parametrize("zeta, category, level", [
+    (0.356, "B", 1), (0.25, "B", 2), (0.16, "B", 3), (0.1, "B", 4),  # Table IV, Category B
+    (0.32, "A", 2), (0.35, "C", 1), (1.5, "C", 2), (2.5, "C", 3),
+])
+def test_short_period_damping_levels(zeta, category, level):
+    assert short_period_damping_level(zeta, category) == level
+
+
+@pytest.mark.parametrize("cap, omega, n_alpha, category, level", [
+    (0.131, 0.88, 6.14, "B", 1),  # FC8 open loop, thesis Table 3.1 CAP 0.131
+    (0.05, 0.5, 5.0, "B", 2), (0.02, 0.3, 5.0, "B", 4), (12.0, 10.0, 8.0, "B", 3),
+    (0.5, 0.9, 5.0, "A", 2), (0.5, 1.2, 5.0, "A", 1),
+    (0.5, 0.75, 2.5, "C", 1), (0.5, 0.75, 1.5, "C", 2), (0.1, 0.3, 0.5, "C", 3),
+])
+def test_cap_levels(cap, omega, n_alpha, category, level):
+    assert cap_level(cap, omega, n_alpha, category) == level
+
+
+def test_phugoid_roll_spiral_dutch_roll_and_delay_levels():
+    assert phugoid_level(0.0633, 0.078) == 1 and phugoid_level(0.02, 0.05) == 2
+    assert phugoid_level(-0.1, 0.1) == 3  # time to double 69 s
+    assert phugoid_level(-0.2, 0.1) == 4  # 35 s
+    assert [roll_mode_level(tau) for tau in (1.0, 2.0, 5.0, 12.0)] == [1, 2, 3, 4]
+    assert spiral_level(-0.01, "B") == 1 and spiral_level(math.log(2) / 25, "B") == 1
+    assert spiral_level(math.log(2) / 15, "B") == 2 and spiral_level(math.log(2) / 15, "C") == 1
+    assert spiral_level(math.log(2) / 5, "A") == 3 and spiral_level(math.log(2) / 3, "A") == 4
+    assert dutch_roll_level(0.1, 2.0, "B") == 1 and dutch_roll_level(0.06, 1.0, "B") == 2
+    assert dutch_roll_level(0.06, 0.79, "B") == 3  # FC8 open loop: zeta omega 0.047 < 0.05
+    assert dutch_roll_level(0.1, 1.2, "C") == 1 and dutch_roll_level(0.1, 0.3, "C") == 4
+    assert [delay_level(d) for d in (0.05, 0.15, 0.22, 0.3)] == [1, 2, 3, 4]
+    with pytest.raises(ValueError, match="category"):
+        short_period_damping_level(0.5, "D")
+
+
+def test_equivalent_system_fit_recovers_a_known_system():
+    zeta, omega, t_theta2, tau = 0.6, 2.5, 1.2, 0.08
+    gain = omega**2 * t_theta2
+    t = np.arange(0, 10, 0.01)
+    _, y = control.step_response(control.tf([gain, gain / t_theta2], [1, 2 * zeta * omega, omega**2]), T=t)
+    fit = fit_equivalent_system(t, np.interp(t - tau, t, y, left=0.0))
+    assert fit.zeta == pytest.approx(zeta, rel=1e-4) and fit.omega_rad_s == pytest.approx(omega, rel=1e-4)
+    assert fit.t_theta2_s == pytest.approx(t_theta2, rel=1e-4) and fit.delay_s == pytest.approx(tau, abs=1e-4)
+    assert fit.cap(6.14) == pytest.approx(omega**2 / 6.14, rel=1e-3)
+
+
+def test_dropback_of_a_known_transfer_function():
+    zeta, omega, t_theta2 = 0.6, 2.5, 1.2
+    system = control.tf([omega**2 * t_theta2, omega**2], [1, 2 * zeta * omega, omega**2])
+    dt = 0.001
+    t = np.arange(0, 40, dt)
+    q = control.forced_response(system, T=t, U=np.where(t < 10, 1.0, 0.0)).outputs
+    theta = np.concatenate([[0.0], np.cumsum((q[1:] + q[:-1]) / 2) * dt])
+    result = dropback(t, q, theta, 10.0)
+    assert result["db_over_q_s_s"] == pytest.approx(t_theta2 - 2 * zeta / omega, abs=1e-3)  # 0.72 s
+    # peak of (1 + T s) w^2 / (s^2 + 2 z w s + w^2) to a step, from its closed form
+    assert result["q_m_over_q_s"] == pytest.approx(float(np.max(control.step_response(system, T=t[t < 10])[1])),
+                                                   rel=1e-6)
+
+
+def test_cstar_blend():
+    assert criteria.cstar(1.0, 0.01) == pytest.approx(1.0 + 400.0 / 32.174 * 0.01)
