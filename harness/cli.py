@@ -89,13 +89,17 @@ def make_backend(args):
     """The backend named by --backend, with the options that apply to it."""
     if args.backend not in BACKENDS:
         raise HarnessError(f"Unknown backend '{args.backend}'; known backends: {', '.join(BACKENDS)}.")
+    if args.turbulence not in (None, "moderate"):
+        raise HarnessError(f"Turbulence '{args.turbulence}' is not available; accepted: moderate.")
     if args.backend == "native":
         from harness.native import NativeBackend
+        from harness.turbulence import DrydenTurbulence
 
         if args.aircraft_root is not None:
             raise HarnessError("--aircraft-root applies to the jsbsim backend only.")
+        turbulence = DrydenTurbulence(args.turbulence, args.seed) if args.turbulence else None
         return NativeBackend(dt_s=args.dt_s, equations=args.equations or "thesis",
-                             rudder_variant=args.rudder_variant or "thesis")
+                             rudder_variant=args.rudder_variant or "thesis", turbulence=turbulence)
     from harness.jsbsim_backend import JSBSimBackend
 
     if args.equations not in (None, "full"):
@@ -104,7 +108,8 @@ def make_backend(args):
     if args.rudder_variant not in (None, "thesis"):
         raise HarnessError("--rudder-variant applies to the native backend only; the JSBSim aircraft file "
                            "holds the thesis's rudder.")
-    return JSBSimBackend(dt_s=args.dt_s, aircraft_root_dir=args.aircraft_root)
+    return JSBSimBackend(dt_s=args.dt_s, aircraft_root_dir=args.aircraft_root,
+                         turbulence_seed=args.seed if args.turbulence else None)
 
 
 def cmd_run(args) -> int:
@@ -118,7 +123,8 @@ def cmd_run(args) -> int:
     scenario = scenario_by_name(args.scenario, parse_assignments(args.scenario_param, "--scenario-param"))
     controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
     backend = make_backend(args)
-    result = simulate(backend, controller, scenario, [point], args.duration_s)[0]
+    result = simulate(backend, controller, scenario, [point], args.duration_s,
+                      seed=args.seed if args.turbulence else None)[0]
     add_true_disturbance(result, controller)
 
     out = Path(args.out)
@@ -339,6 +345,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="native only: rudder actuator numerator, thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
     run.add_argument("--aircraft-root", default=None, metavar="DIR",
                      help="jsbsim only: a JSBSim root holding aircraft/b747/b747.xml (default: the packaged one)")
+    run.add_argument("--turbulence", default=None, metavar="SEVERITY",
+                     help="moderate: Dryden turbulence of MIL-F-8785C (native) or JSBSim's own (jsbsim)")
+    run.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
     run.add_argument("--out", default="runs", help="output folder (default ./runs)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG plot")
     run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")

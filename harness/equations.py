@@ -71,8 +71,11 @@ class ReferenceArrays:
         )
 
 
-def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, variant: str):
+def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, variant: str, gust=None):
     """Time derivative of the state, the body-axis w-dot (ft/s^2) and the load factor nz (g).
+
+    ``gust`` (u, v, w gust velocities, ft/s, body axes) moves the air: the derivative terms act on the
+    velocities relative to the air, the kinematics on the inertial ones (gust rates are neglected).
 
     ``coefficients`` is the (n_quantities, N) lookup of the schedule at the current Mach and
     altitude; ``surfaces`` the (elevator, aileron, rudder) deflections from trim (rad).
@@ -83,7 +86,11 @@ def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, v
     g = gravity_fps2
     big_u = ref.u0_fps + u
     big_w = ref.w0_fps + w
-    beta = np.arctan2(v, np.sqrt(big_u * big_u + big_w * big_w))
+    if gust is None:
+        u_air, v_air, w_air = u, v, w
+    else:
+        u_air, v_air, w_air = u - gust[0], v - gust[1], w - gust[2]
+    beta = np.arctan2(v_air, np.sqrt((ref.u0_fps + u_air) ** 2 + (ref.w0_fps + w_air) ** 2))
     cos0, sin0 = ref.cos_theta0, ref.sin_theta0
     sin_theta, cos_theta = np.sin(theta), np.cos(theta)
     sin_phi, cos_phi = np.sin(phi), np.cos(phi)
@@ -107,12 +114,12 @@ def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, v
 
     # thesis (6.21), w-dot solved for the implicit Zwdot term
     w_dot = (
-        c[_ROW["Zu"]] * u + c[_ROW["Zw"]] * w + (c[_ROW["Zq"]] + big_u) * q - p * v
+        c[_ROW["Zu"]] * u_air + c[_ROW["Zw"]] * w_air + (c[_ROW["Zq"]] + big_u) * q - p * v
         + c[_ROW["Zde"]] * de + gz
     ) / (1.0 - c[_ROW["Zwdot"]])
-    u_dot = c[_ROW["Xu"]] * u + c[_ROW["Xw"]] * w + c[_ROW["Xde"]] * de - q * big_w + r * v + gx
+    u_dot = c[_ROW["Xu"]] * u_air + c[_ROW["Xw"]] * w_air + c[_ROW["Xde"]] * de - q * big_w + r * v + gx
     q_dot = (
-        c[_ROW["Mu"]] * u + c[_ROW["Mw"]] * w + c[_ROW["Mwdot"]] * w_dot + c[_ROW["Mq"]] * q
+        c[_ROW["Mu"]] * u_air + c[_ROW["Mw"]] * w_air + c[_ROW["Mwdot"]] * w_dot + c[_ROW["Mq"]] * q
         + c[_ROW["Mde"]] * de + ref.q_pr * p * r + ref.q_rr_pp * (r * r - p * p)
     )
     # thesis (6.22), with the primed lateral derivatives on beta (6.23)-(6.25)

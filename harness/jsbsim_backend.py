@@ -40,7 +40,12 @@ _READ = (
     "velocities/vt-fps", "velocities/mach", "velocities/vc-kts", "aero/alpha-rad", "aero/beta-rad",
     "accelerations/wdot-ft_sec2", "aero/force/z-lbs", "inertia/mass-slugs", "aero/reference/gravity-ft_sec2",
     *POSITION_PROPERTIES, RUDDER_LIMIT_PROPERTY,
+    "velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
 )
+# JSBSim's own turbulence (FGWinds): Tustin-discretised Dryden, MIL-F-8785C severity 4 (probability of
+# exceedance 1e-3, moderate), 30 kt at 20 ft; seeded through atmosphere/randomseed
+JSBSIM_TURBULENCE = {"atmosphere/turb-type": 4.0, "atmosphere/turbulence/milspec/severity": 4.0,
+                     "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": 30.0 * 1852.0 / 3600.0 / 0.3048}
 
 
 def _quiet_jsbsim():
@@ -117,8 +122,10 @@ class JSBSimBackend(BackendBase):
 
     name = "jsbsim"
 
-    def __init__(self, dt_s: float = DEFAULT_DT_S, aircraft_root_dir: Path | str | None = None):
+    def __init__(self, dt_s: float = DEFAULT_DT_S, aircraft_root_dir: Path | str | None = None,
+                 turbulence_seed: int | None = None):
         super().__init__()
+        self.turbulence_seed = turbulence_seed
         check_step(float(dt_s), actuator_specs())
         self.dt_s = float(dt_s)
         self._jsbsim = _quiet_jsbsim()
@@ -126,9 +133,12 @@ class JSBSimBackend(BackendBase):
         self._fdms: list = []
 
     def options(self) -> dict:
-        return {"aircraft_root": str(self.root), "dt_s": self.dt_s, "jsbsim": self._jsbsim.__version__}
+        options = {"aircraft_root": str(self.root), "dt_s": self.dt_s, "jsbsim": self._jsbsim.__version__}
+        if self.turbulence_seed is not None:
+            options.update(turbulence="moderate", seed=self.turbulence_seed)
+        return options
 
-    def _new_fdm(self, reference: ReferenceCondition, q0: float):
+    def _new_fdm(self, reference: ReferenceCondition, q0: float, case: int = 0):
         fdm = self._jsbsim.FGFDMExec(str(self.root))
         fdm.set_dt(self.dt_s)
         if not fdm.load_model(AIRCRAFT_NAME):
@@ -140,19 +150,25 @@ class JSBSimBackend(BackendBase):
             "ic/theta-rad": reference.theta_rad, "ic/phi-rad": 0.0,
             "ic/p-rad_sec": 0.0, "ic/q-rad_sec": q0, "ic/r-rad_sec": 0.0,
         }
+        if self.turbulence_seed is not None:
+            settings["atmosphere/randomseed"] = float(self.turbulence_seed + case)
         for name, value in settings.items():
             fdm[name] = value
         try:
             fdm.run_ic()
         except self._jsbsim.BaseError as exc:
             raise HarnessError(f"JSBSim failed to initialise aircraft '{AIRCRAFT_NAME}': {exc}") from None
+        if self.turbulence_seed is not None:
+            # switched on after run_ic: its filters divide by the frame time, which is zero there
+            for name, value in JSBSIM_TURBULENCE.items():
+                fdm[name] = value
         return fdm
 
     def reset(self, points: Sequence[FlightPoint]) -> State:
         self.check_points(points)
         self._references = reference_conditions(list(points))
         self._q0 = np.array([level_flight_pitch_rate(r) for r in self._references])
-        self._fdms = [self._new_fdm(r, q0) for r, q0 in zip(self._references, self._q0)]
+        self._fdms = [self._new_fdm(r, q0, i) for i, (r, q0) in enumerate(zip(self._references, self._q0))]
         managers = [fdm.get_property_manager() for fdm in self._fdms]
         self._read_nodes = [[pm.get_node(name) for name in _READ] for pm in managers]
         self._command_nodes = [[pm.get_node(name) for name in COMMAND_PROPERTIES] for pm in managers]
@@ -182,13 +198,14 @@ class JSBSimBackend(BackendBase):
         time_s = sample_time_s(self._steps, self.dt_s)
         columns = []
         for nodes, (u0, w0, q0, theta0), command in zip(self._read_nodes, self._trim, commands):
-            (u, v, w, p, q, r, phi, theta, psi, h, vt, mach, vc, alpha, beta, wdot, z_lbs, mass, g,
-             elevator, aileron, rudder, rudder_limit) = [node.get_double_value() for node in nodes]
+            (u_air, v_air, w_air, p, q, r, phi, theta, psi, h, vt, mach, vc, alpha, beta, wdot, z_lbs, mass, g,
+             elevator, aileron, rudder, rudder_limit, u, v, w) = [node.get_double_value() for node in nodes]
             columns.append((
                 time_s, u, v, w, u - u0, w - w0, p, q - q0, r,
                 phi, theta, psi - 2 * math.pi if psi > math.pi else psi, theta - theta0,
                 h, vt, mach, vc, alpha, beta, wdot, -z_lbs / (mass * g),
                 *command,
                 elevator, aileron, rudder, rudder_limit,
+                u - u_air, v - v_air, w - w_air,
             ))
         return State(np.array(columns, dtype=float).T)

@@ -21,6 +21,7 @@ from harness.equations import EQUATION_VARIANTS, N_STATES, ReferenceArrays, stat
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, reference_conditions
 from harness.state import State, sample_time_s
+from harness.turbulence import DrydenTurbulence
 
 DEFAULT_DT_S = 0.01
 
@@ -47,6 +48,7 @@ class NativeBackend(BackendBase):
         rudder_variant: str = "thesis",
         schedule: ScheduleTable | None = None,
         actuators: str = "thesis",
+        turbulence: DrydenTurbulence | None = None,
     ):
         if equations not in EQUATION_VARIANTS:
             raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
@@ -56,6 +58,7 @@ class NativeBackend(BackendBase):
         self.equations = equations
         self.rudder_variant = rudder_variant
         self.actuator_model = actuators
+        self.turbulence = turbulence
         if actuators not in ACTUATOR_MODELS:
             raise HarnessError(f"Unknown actuator model '{actuators}'; accepted: {', '.join(ACTUATOR_MODELS)}.")
         self.schedule = default_schedule() if schedule is None else schedule
@@ -63,7 +66,7 @@ class NativeBackend(BackendBase):
 
     def options(self) -> dict:
         return {"equations": self.equations, "rudder_variant": self.rudder_variant, "actuators": self.actuator_model,
-                "dt_s": self.dt_s}
+                "dt_s": self.dt_s, **(self.turbulence.options() if self.turbulence else {})}
 
     def reset(self, points: Sequence[FlightPoint]) -> State:
         self.check_points(points)
@@ -85,6 +88,9 @@ class NativeBackend(BackendBase):
         self._x[7] = self._ref.theta0_rad
         self._x[9] = np.array([p.altitude_ft for p in points], dtype=float)
         self._steps = 0
+        if self.turbulence is not None:
+            self.turbulence.reset(self._x[9], column("tas_fps"), self.dt_s)
+        self._gust = (zeros, zeros, zeros)
         surfaces = Surfaces(zeros, zeros, zeros)
         air = self._air_data(self._x)
         _, w_dot, nz = state_rates(
@@ -102,26 +108,31 @@ class NativeBackend(BackendBase):
         coefficients = self.schedule.lookup(state.mach, state.altitude_ft)
         g = gravity_fps2(state.altitude_ft)
         dt, ref, variant = self.dt_s, self._ref, self.equations
-        k1, w_dot, nz = state_rates(x, coefficients, surfaces, ref, g, variant)
-        k2 = state_rates(x + 0.5 * dt * k1, coefficients, surfaces, ref, g, variant)[0]
-        k3 = state_rates(x + 0.5 * dt * k2, coefficients, surfaces, ref, g, variant)[0]
-        k4 = state_rates(x + dt * k3, coefficients, surfaces, ref, g, variant)[0]
+        gust = self.turbulence.step() if self.turbulence is not None else None
+        k1, w_dot, nz = state_rates(x, coefficients, surfaces, ref, g, variant, gust)
+        k2 = state_rates(x + 0.5 * dt * k1, coefficients, surfaces, ref, g, variant, gust)[0]
+        k3 = state_rates(x + 0.5 * dt * k2, coefficients, surfaces, ref, g, variant, gust)[0]
+        k4 = state_rates(x + dt * k3, coefficients, surfaces, ref, g, variant, gust)[0]
+        if gust is not None:
+            self._gust = gust
         self._x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         self._steps += 1
         self._state = self._make_state(self._air_data(self._x), commands, surfaces, w_dot, nz)
         return self._state
 
     def _air_data(self, x):
-        """True airspeed (ft/s), speed of sound (ft/s), Mach and calibrated airspeed (kt)."""
+        """Air-relative true airspeed (ft/s), body U, Mach, calibrated airspeed (kt), body W, and the
+        air-relative body velocities (with the current gusts)."""
         big_u = self._ref.u0_fps + x[0]
         big_w = self._ref.w0_fps + x[2]
-        tas = np.sqrt(big_u * big_u + x[1] * x[1] + big_w * big_w)
+        u_air, v_air, w_air = big_u - self._gust[0], x[1] - self._gust[1], big_w - self._gust[2]
+        tas = np.sqrt(u_air * u_air + v_air * v_air + w_air * w_air)
         temperature, pressure = temperature_pressure(x[9])
         mach = tas / speed_of_sound_fps(temperature)
-        return tas, big_u, mach, calibrated_airspeed_kts(mach, pressure), big_w
+        return tas, big_u, mach, calibrated_airspeed_kts(mach, pressure), big_w, (u_air, v_air, w_air)
 
     def _make_state(self, air, commands: Surfaces, surfaces: Surfaces, w_dot, nz) -> State:
-        tas, big_u, mach, vc, big_w = air
+        tas, big_u, mach, vc, big_w, (u_air, v_air, w_air) = air
         x = self._x
         n = x.shape[1]
         return State.from_fields(
@@ -142,8 +153,8 @@ class NativeBackend(BackendBase):
             tas_fps=tas,
             mach=mach,
             vc_kts=vc,
-            alpha_rad=np.arctan2(big_w, big_u),
-            beta_rad=np.arctan2(x[1], np.sqrt(big_u * big_u + big_w * big_w)),
+            alpha_rad=np.arctan2(w_air, u_air),
+            beta_rad=np.arctan2(v_air, np.sqrt(u_air * u_air + w_air * w_air)),
             wdot_fps2=w_dot,
             nz_g=nz,
             elevator_cmd_rad=commands.elevator_rad,
@@ -153,4 +164,7 @@ class NativeBackend(BackendBase):
             aileron_rad=surfaces.aileron_rad,
             rudder_rad=surfaces.rudder_rad,
             rudder_limit_rad=self._actuators.rudder_limit(vc),
+            u_gust_fps=self._gust[0],
+            v_gust_fps=self._gust[1],
+            w_gust_fps=self._gust[2],
         )

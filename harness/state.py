@@ -21,6 +21,7 @@ STATE_FIELDS = (
     "wdot_fps2", "nz_g",
     "elevator_cmd_rad", "aileron_cmd_rad", "rudder_cmd_rad",
     "elevator_rad", "aileron_rad", "rudder_rad", "rudder_limit_rad",
+    "u_gust_fps", "v_gust_fps", "w_gust_fps",
 )
 STATE_INDEX = {name: i for i, name in enumerate(STATE_FIELDS)}
 
@@ -31,7 +32,9 @@ class State:
     Each field is read as an attribute (``state.q_rad_s``, an array of shape (N,)); units are in
     the names. Velocities are body-axis components; ``*_pert_*`` are perturbations from the run's
     reference (trim) condition, the u, w and theta of the thesis's equations. Surface fields are
-    perturbations from the trim deflection. ``wdot_fps2`` and ``nz_g`` come from the start of the
+    perturbations from the trim deflection. ``*_gust_fps`` are the turbulence's body-axis gust
+    velocities (zero without turbulence; the velocities relative to the air are u_fps - u_gust_fps ...).
+    ``wdot_fps2`` and ``nz_g`` come from the start of the
     step that led to this state (as JSBSim's ``accelerations/wdot-ft_sec2``). Treat a State as
     read-only: backends make a new one every step.
     """
