@@ -317,6 +317,49 @@ def cmd_zero_dynamics(args) -> int:
     return 0
 
 
+def _progress(done: int, total: int, label: str) -> None:
+    width = 30
+    filled = int(width * done / total)
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} series  {label[:40]:<40}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def cmd_assess(args) -> int:
+    from harness.assessment import assess, markdown_table
+    from harness.campaigns import CAMPAIGNS
+
+    names = args.campaign or list(CAMPAIGNS)
+    unknown = [n for n in names if n not in CAMPAIGNS]
+    if unknown:
+        raise HarnessError(f"Unknown campaign '{unknown[0]}'; known campaigns: {', '.join(CAMPAIGNS)}.")
+    if args.backend not in BACKENDS:
+        raise HarnessError(f"Unknown backend '{args.backend}'; known backends: {', '.join(BACKENDS)}.")
+
+    def native(turbulent: bool, seed: int):
+        from harness.native import NativeBackend
+        from harness.turbulence import DrydenTurbulence
+
+        return NativeBackend(dt_s=args.dt_s, turbulence=DrydenTurbulence("moderate", seed) if turbulent else None)
+
+    def jsbsim(turbulent: bool, seed: int):
+        from harness.jsbsim_backend import JSBSimBackend
+
+        return JSBSimBackend(dt_s=args.dt_s, turbulence_seed=seed if turbulent else None)
+
+    progress = None if args.quiet else _progress
+    if args.backend == "native":
+        report = assess(names, native, "native", Path(args.out), args.seed, progress)
+    else:
+        report = assess(names, jsbsim, "jsbsim", Path(args.out), args.seed, progress, native_backend=native)
+    print(markdown_table(report["summary"]))
+    claims = report["claims"]
+    print(f"\n{len(claims)} thesis claims compared, {int((claims['reason'] != '').sum())} differ "
+          f"(thesis_vs_ours.csv); report: {report['files']['index']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from harness.equations import EQUATION_VARIANTS
     from harness.native import DEFAULT_DT_S
@@ -352,6 +395,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG plot")
     run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")
     run.set_defaults(func=cmd_run)
+
+    assess = sub.add_parser("assess", help="the thesis's campaigns graded, with the report (the main job)")
+    assess.add_argument("--backend", default="native", help="native (default) or jsbsim (then native too, compared)")
+    assess.add_argument("--campaign", nargs="+", action="extend", metavar="NAME", help="campaigns (default: all)")
+    assess.add_argument("--out", default="assessment", help="report folder (default ./assessment)")
+    assess.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    assess.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
+    assess.add_argument("--quiet", action="store_true", help="no progress bar")
+    assess.set_defaults(func=cmd_assess)
 
     check = sub.add_parser("crosscheck", help="run the same cases on the native and JSBSim backends and compare them")
     check.add_argument("--point", nargs="+", action="extend", metavar="NAME",

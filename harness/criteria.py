@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import lsim
 
 from harness.metrics import settling_time
 
@@ -168,10 +167,18 @@ class EquivalentSystem:
 
 
 def _loes_step(params, t):
-    """Unit-step response of the LOES on the sample times t (starting at 0), delay by interpolation."""
+    """Unit-step response of the LOES on the sample times t (from 0), in closed form:
+    the residues of K (s + a) / (s (s - p1) (s - p2)), a = 1 / T_theta2, delayed by tau."""
     gain, t_theta2, zeta, omega, delay = params
-    _, y, _ = lsim(([gain, gain / t_theta2], [1.0, 2 * zeta * omega, omega**2]), np.ones_like(t), t)
-    return np.interp(t - delay, t, y, left=0.0)
+    a = 1.0 / t_theta2
+    root = np.sqrt(complex(zeta * zeta - 1.0))
+    if abs(root) < 1e-6:  # critically damped: step just off the double root
+        root = 1e-6
+    p1, p2 = omega * (-zeta + root), omega * (-zeta - root)
+    tau = np.clip(t - delay, 0.0, None)
+    y = (gain * a / (omega * omega) + gain * (p1 + a) / (p1 * (p1 - p2)) * np.exp(p1 * tau)
+         + gain * (p2 + a) / (p2 * (p2 - p1)) * np.exp(p2 * tau))
+    return np.where(t >= delay, y.real, 0.0)
 
 
 def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0) -> EquivalentSystem:

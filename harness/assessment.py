@@ -1,0 +1,278 @@
+"""The assessment: campaigns graded by the criteria, figures, and the report (index.html, report.md).
+
+``assess`` runs the named campaigns (all by default) on one backend, grades every step response
+(Table 7.2, the civil requirements, and a low-order equivalent system's short-period level), draws one
+figure per campaign in the thesis's layout, and writes the report, the metric tables as CSV and
+``thesis_vs_ours.csv``. On the JSBSim backend the native plant runs the same series and the report lists
+where the two disagree.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from harness import criteria
+from harness.atmosphere import gravity_fps2
+from harness.campaigns import (
+    APPENDIX_C_POINTS,
+    CAMPAIGNS,
+    FOUR_POINTS,
+    CampaignRuns,
+    metrics_table,
+    points_of,
+    run_campaigns,
+)
+from harness.flight_points import reference_condition
+from harness.aircraft_data import default_schedule
+from harness.scenarios import scenario_by_name
+
+DEG = math.pi / 180.0
+# points flown in the terminal flight phase (MIL-F-8785C Category C); all others are Category B
+CATEGORY_C_POINTS = ("approach", "FC1", "FC2")
+DISAGREEMENT = {"rise_time_s": 0.1, "settling_time_5pct_s": 0.2, "overshoot_pct": 1.0, "steady_state_error_pct": 1.0}
+
+
+def _category(point_name: str) -> str:
+    return "C" if point_name in CATEGORY_C_POINTS else "B"
+
+
+def _n_alpha(point) -> float:
+    ref = reference_condition(point)
+    zw = default_schedule().lookup_named(point.mach, point.altitude_ft)["Zw"]
+    return criteria.n_alpha_g_rad(zw, ref.u_fps, float(gravity_fps2(point.altitude_ft)))
+
+
+def grade(names, runs: CampaignRuns) -> pd.DataFrame:
+    """The metrics table with the verdicts of Table 7.2, the civil requirements and the LOES level."""
+    table = metrics_table(names, runs)
+    extra = []
+    for name in names:
+        for series in CAMPAIGNS[name].series:
+            scenario = scenario_by_name(series.scenario)
+            tracking = scenario.tracking
+            for point_name, point, result in zip(series.points, points_of(series.points), runs.results[series.key()]):
+                m = result.metrics
+                row = {f"t72_{k}": v for k, v in criteria.table_7_2(m).items()}
+                row["t72_pass"] = all(v is not False for v in row.values()) and m.get("rise_time_s") is not None
+                window = scenario.metric_window_s(result.metadata["duration_s"])
+                d = result.data
+                inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
+                amplitude = scenario._amplitude_rad()
+                civil = criteria.civil_requirements(
+                    d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
+                    point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
+                    m["control_activity_pct"] if series.turbulence else None)
+                row.update({f"civil_{k}": v for k, v in civil.items()})
+                row.update(_equivalent_system(series, point, point_name, d, inside, amplitude, tracking.signal))
+                extra.append(row)
+    return pd.concat([table, pd.DataFrame(extra)], axis=1)
+
+
+def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:
+    """LOES fit of a pitch-rate step and its MIL-F-8785C short-period level (damping and CAP)."""
+    if series.scenario != "q-step" or series.turbulence:
+        return {}
+    t = data["time_s"][inside].to_numpy()
+    y = (data[signal][inside].to_numpy() - data[signal][inside].iloc[0]) / amplitude
+    if not np.all(np.isfinite(y)) or len(t) < 100:
+        return {}
+    fit = criteria.fit_equivalent_system(t, y)
+    n_alpha = _n_alpha(point)
+    category = _category(point_name)
+    level = max(criteria.short_period_damping_level(fit.zeta, category),
+                criteria.cap_level(fit.cap(n_alpha), fit.omega_rad_s, n_alpha, category))
+    return {"loes_zeta": fit.zeta, "loes_omega_rad_s": fit.omega_rad_s, "loes_delay_s": fit.delay_s,
+            "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error, "category": category,
+            "short_period_level": level}
+
+
+# -- figures -------------------------------------------------------------------------------------------
+
+def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: str | None = None,
+                    truth_column: str | None = None) -> Path:
+    """One panel per flight point: every series' graded signal (or ``signal_column``), the command
+    dashed, the Table 7.2 overshoot limit and the 5 % band of step commands drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    campaign = CAMPAIGNS[name]
+    points = list(dict.fromkeys(p for s in campaign.series for p in s.points))
+    columns = min(len(points), 2) if len(points) <= 4 else 3
+    rows = -(-len(points) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(6.5 * columns, 3.6 * rows), squeeze=False)
+    for ax, point_name in zip(axes.flat, points):
+        for series in campaign.series:
+            if point_name not in series.points:
+                continue
+            result = runs.results[series.key()][series.points.index(point_name)]
+            d = result.data
+            tracking = scenario_by_name(series.scenario).tracking
+            column = signal_column or tracking.signal
+            scale = 1 / DEG if column.endswith("_rad_s") else 1.0
+            (line,) = ax.plot(d["time_s"], d[column] * scale, label=series.label, linewidth=1.2)
+            if truth_column:
+                ax.plot(d["time_s"], d[truth_column] * scale, ":", color=line.get_color(), label=f"{series.label} (true)")
+        first = campaign.series[0]
+        d = runs.results[first.key()][first.points.index(point_name) if point_name in first.points else 0].data
+        if signal_column is None:
+            command = scenario_by_name(first.scenario).tracking.command
+            ax.plot(d["time_s"], d[command] / DEG, "k--", linewidth=1.0, label="command")
+            if first.scenario.endswith("step"):
+                amplitude = scenario_by_name(first.scenario)._amplitude_rad() / DEG
+                ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_pct"] / 100), color="tab:red",
+                           linestyle=":", linewidth=0.8, label="Table 7.2 overshoot")
+                for band in (0.95, 1.05):
+                    ax.axhline(amplitude * band, color="grey", linestyle=":", linewidth=0.6)
+        ax.set_title(point_name)
+        ax.set_xlabel("time (s)")
+        label = signal_column or scenario_by_name(campaign.series[0].scenario).tracking.signal
+        ax.set_ylabel(label.replace("_rad_s2", " (rad/s^2)").replace("_rad_s", " (deg/s)"))
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="x-small", ncol=2)
+    for ax in list(axes.flat)[len(points):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{campaign.title} (thesis Fig. {campaign.figures})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+# -- the report --------------------------------------------------------------------------------------
+
+def levels_map(graded: pd.DataFrame) -> pd.DataFrame:
+    """Short-period level (1-4) per controller (its thesis defaults) and flight point."""
+    picked = graded[graded["campaign"].isin(["best-of-each", "smc-four-points", "do-smc-p-term", "ndi-design-points",
+                                             "appendix-c"])]
+    picked = picked[picked["series"].str.contains("designed at cruise") | (picked["campaign"] != "ndi-design-points")]
+    if "short_period_level" not in picked:
+        return pd.DataFrame()
+    table = picked.pivot_table(index="controller", columns="point", values="short_period_level", aggfunc="first")
+    order = [p for p in (*FOUR_POINTS, *APPENDIX_C_POINTS) if p in table.columns]
+    return table[order]
+
+
+def disagreements(graded: pd.DataFrame, native: pd.DataFrame) -> pd.DataFrame:
+    """Series and points where the JSBSim and native metrics differ by more than DISAGREEMENT."""
+    keys = ["campaign", "series", "point"]
+    merged = graded.merge(native, on=keys, suffixes=("_jsbsim", "_native"))
+    rows = []
+    for _, row in merged.iterrows():
+        if row["status_jsbsim"] != row["status_native"]:
+            rows.append({**{k: row[k] for k in keys}, "metric": "status", "jsbsim": row["status_jsbsim"],
+                         "native": row["status_native"]})
+        for metric, limit in DISAGREEMENT.items():
+            a, b = row[f"{metric}_jsbsim"], row[f"{metric}_native"]
+            if (a is None) != (b is None) or (a is not None and b is not None and abs(a - b) > limit):
+                rows.append({**{k: row[k] for k in keys}, "metric": metric, "jsbsim": a, "native": b})
+    return pd.DataFrame(rows, columns=[*keys, "metric", "jsbsim", "native"])
+
+
+def markdown_table(frame: pd.DataFrame, index: bool = False) -> str:
+    """A GitHub-style Markdown table (pandas' to_markdown needs an extra package)."""
+    frame = frame.reset_index() if index else frame
+
+    def cell(value) -> str:
+        if isinstance(value, float):
+            return "-" if math.isnan(value) else f"{value:.4g}"
+        return "-" if value is None else str(value).replace("|", "/")
+
+    header = "| " + " | ".join(str(c) for c in frame.columns) + " |"
+    rule = "|" + "---|" * len(frame.columns)
+    rows = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join([header, rule, *rows])
+
+
+def _image_tag(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}" style="max-width:100%">'
+
+
+def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs: CampaignRuns,
+                 claims: pd.DataFrame, disagreement: pd.DataFrame | None) -> dict[str, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"metrics": out / "metrics.csv", "claims": out / "thesis_vs_ours.csv", "levels": out / "levels.csv"}
+    graded.to_csv(files["metrics"], index=False)
+    claims.to_csv(files["claims"], index=False)
+    levels = levels_map(graded)
+    levels.to_csv(files["levels"])
+    if disagreement is not None:
+        files["disagreements"] = out / "disagreements.csv"
+        disagreement.to_csv(files["disagreements"], index=False)
+    figures = {}
+    for name in names:
+        campaign = CAMPAIGNS[name]
+        figures[name] = [campaign_figure(name, runs, out / f"{name}.png")]
+        if campaign.extra_signal:
+            figures[name].append(campaign_figure(name, runs, out / f"{name}_{campaign.extra_signal}.png",
+                                                 campaign.extra_signal, campaign.extra_truth))
+    summary = summary_table(graded)
+    shown = ["series", "point", "status", "delay_time_s", "rise_time_s", "peak_time_s", "settling_time_5pct_s",
+             "overshoot_pct", "steady_state_error_pct", "control_activity_pct", "t72_pass", "short_period_level"]
+    md = [f"# B747 flight-control assessment ({backend_name} backend)", "",
+          "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
+          "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
+          "## Summary", "", markdown_table(summary), "",
+          "## Short-period level (1-4) per controller and point", "", markdown_table(levels, index=True), "",
+          "## The thesis's claims against ours", "", markdown_table(claims), ""]
+    body = [f"<h1>B747 flight-control assessment ({html.escape(backend_name)} backend)</h1>",
+            "<h2>Summary</h2>", summary.to_html(index=False),
+            "<h2>Short-period level (1-4) per controller and point</h2>", levels.to_html(),
+            "<h2>The thesis's claims against ours</h2>", claims.to_html(index=False)]
+    if disagreement is not None:
+        md += ["## Where JSBSim and the native plant disagree", "",
+               markdown_table(disagreement) if len(disagreement) else "Nowhere beyond the limits.", ""]
+        body += ["<h2>Where JSBSim and the native plant disagree</h2>",
+                 disagreement.to_html(index=False) if len(disagreement) else "<p>Nowhere beyond the limits.</p>"]
+    for name in names:
+        campaign = CAMPAIGNS[name]
+        rows = graded[graded["campaign"] == name]
+        columns = [c for c in shown if c in rows.columns]
+        md += [f"## {campaign.title}", "", f"Thesis Fig. {campaign.figures}.", "",
+               *[f"![{name}]({p.name})" for p in figures[name]], "", markdown_table(rows[columns]), ""]
+        body += [f"<h2>{html.escape(campaign.title)}</h2>", f"<p>Thesis Fig. {html.escape(campaign.figures)}.</p>",
+                 *[_image_tag(p) for p in figures[name]], rows[columns].to_html(index=False, float_format="%.3g")]
+    files["report_md"] = out / "report.md"
+    files["report_md"].write_text("\n".join(md))
+    files["index"] = out / "index.html"
+    files["index"].write_text("<!DOCTYPE html><html><head><meta charset='utf-8'><title>B747 assessment</title>"
+                              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;"
+                              "font-size:80%}td,th{border:1px solid #ccc;padding:2px 6px}</style></head><body>"
+                              + "\n".join(body) + "</body></html>")
+    return files
+
+
+def summary_table(graded: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for name, group in graded.groupby("campaign", sort=False):
+        rows.append({"campaign": name, "figures": CAMPAIGNS[name].figures, "runs": len(group),
+                     "ok": int((group["status"] == "ok").sum()),
+                     "table_7_2_pass": int(group["t72_pass"].sum()),
+                     "median_rise_s": group["rise_time_s"].median(),
+                     "median_overshoot_pct": group["overshoot_pct"].median()})
+    return pd.DataFrame(rows)
+
+
+def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: int = 0,
+           progress: Callable | None = None, native_backend: Callable | None = None) -> dict:
+    """Run, grade and report. Returns the written files and the tables."""
+    from harness.claims import thesis_claims
+
+    runs = run_campaigns(names, make_backend, seed, progress)
+    graded = grade(names, runs)
+    disagreement = None
+    if native_backend is not None:
+        native_runs = run_campaigns(names, native_backend, seed, progress)
+        disagreement = disagreements(graded, grade(names, native_runs))
+    claims = thesis_claims(graded, runs)
+    files = write_report(out, backend_name, names, graded, runs, claims, disagreement)
+    return {"files": files, "graded": graded, "claims": claims, "summary": summary_table(graded)}

@@ -1,0 +1,181 @@
+"""The thesis's evaluation campaigns, named after its figures, as plain data and one runner.
+
+A campaign is a list of series: one controller with its parameters on one scenario at a set of flight
+points. ``run_campaigns`` runs every distinct series once (series shared by campaigns are run once),
+the points of a series as one batch, and returns tidy DataFrames: one row of metrics per campaign,
+series and point, and the time histories of the graded signal, its command and its surface.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from controllers import make_controller
+from harness.disturbance import add_true_disturbance
+from harness.flight_points import FlightPoint, point_at, point_by_name
+from harness.runner import Result, simulate
+from harness.scenarios import scenario_by_name
+
+FOUR_POINTS = ("climb", "cruise", "descent", "approach")
+APPENDIX_C_POINTS = ("FC5", "FC6", "FC7", "FC8", "FC9", "FC10")
+
+
+@dataclass(frozen=True)
+class Series:
+    label: str
+    controller: str
+    scenario: str
+    points: tuple[str, ...]
+    params: tuple[tuple[str, object], ...] = ()
+    turbulence: bool = False
+
+    def key(self) -> tuple:
+        return (self.controller, self.params, self.scenario, self.points, self.turbulence)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    figures: str
+    title: str
+    series: tuple[Series, ...]
+    extra_signal: str | None = None  # a controller signal worth a figure of its own
+    extra_truth: str | None = None  # and the true value to draw beside it
+
+
+def _s(label, controller, scenario, points, turbulence=False, **params) -> Series:
+    return Series(label, controller, scenario, tuple(points), tuple(sorted(params.items())), turbulence)
+
+
+def points_of(names) -> list[FlightPoint]:
+    """Flight points from names or MACH/ALTITUDE_FT."""
+    return [point_at(*map(float, n.split("/"))) if "/" in n else point_by_name(n) for n in names]
+
+
+NDI_KINDS = ("p", "pi", "rq", "tracking")
+CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
+    Campaign("ndi-desired-dynamics", "7.6, 7.7", "NDI: four desired dynamics at cruise, 1 deg/s q-step",
+             tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"]) for k in NDI_KINDS)),
+    Campaign("ndi-reference-model", "7.9", "NDI with the reference model 64/(s^2+16s+64) at cruise",
+             tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"], reference_model=1.0) for k in NDI_KINDS)),
+    Campaign("ndi-design-points", "7.10-7.13", "NDI: 4 desired dynamics x 4 design points x 4 test points",
+             tuple(_s(f"{k.upper()} designed at {d}", f"ndi-{k}", "q-step", FOUR_POINTS, design_point=d)
+                   for d in FOUR_POINTS for k in NDI_KINDS)),
+    Campaign("ndi-lateral", "7.14, 7.15", "Lateral NDI at cruise: p and r steps",
+             tuple(_s(f"{k.upper()} {axis}", f"ndi-lateral-{k}", f"{axis}-step", ["cruise"])
+                   for axis in ("p", "r") for k in NDI_KINDS)),
+    Campaign("smc-gain-cruise", "8.3, 8.5, 8.6", "SMC with the sign function, gain k, 1 deg/s pulse at cruise",
+             tuple(_s(f"k = {k}", "smc-sign", "q-pulse", ["cruise"], k=k) for k in (0.45, 0.07, 0.01))),
+    Campaign("smc-gain-points", "8.8, 8.9", "SMC (sign), k = 0.01 and 0.03 at the four points, pulse",
+             tuple(_s(f"k = {k}", "smc-sign", "q-pulse", FOUR_POINTS, k=k) for k in (0.01, 0.03))),
+    Campaign("smc-smoothing", "8.11, 8.12", "SMC: sign against boundary layer (k = 0.01), pulse at cruise",
+             (_s("sign", "smc-sign", "q-pulse", ["cruise"]), _s("smoothed", "smc-sat", "q-pulse", ["cruise"]))),
+    Campaign("smc-p-term", "8.13", "Smoothed SMC with and without the P term, pulse at cruise",
+             (_s("SMC", "smc-sat", "q-pulse", ["cruise"]), _s("P-SMC", "smc-p", "q-pulse", ["cruise"]))),
+    Campaign("smc-variants", "8.14", "SMC, P-SMC and PI-SMC (k = 0.01), pulse at cruise",
+             (_s("SMC", "smc-sat", "q-pulse", ["cruise"]), _s("P-SMC", "smc-p", "q-pulse", ["cruise"]),
+              _s("PI-SMC", "smc-pi", "q-pulse", ["cruise"], k=0.01))),
+    Campaign("pi-ndi-vs-pi-smc", "8.15", "PI NDI against PI SMC, q-step at cruise",
+             (_s("PI NDI", "ndi-pi", "q-step", ["cruise"]), _s("PI SMC", "smc-pi", "q-step", ["cruise"]))),
+    Campaign("smc-four-points", "8.16-8.18", "The three smoothed SMC laws at the four points, q-step",
+             tuple(_s(label, c, "q-step", FOUR_POINTS) for label, c in
+                   (("SMC", "smc-sat"), ("P-SMC", "smc-p"), ("PI-SMC", "smc-pi")))),
+    Campaign("adaptive-mach", "9.4, 9.5", "Adaptive NDI: Mach estimate for four update gains (M 0.75, 40,000 ft)",
+             tuple(_s(f"gain {g:g}", "adaptive-ndi", "q-step", ["0.75/40000"], gamma=g, design_point="0.8/40000")
+                   for g in (1.0, 10.0, 50.0, 100.0)),
+             extra_signal="mach_estimate", extra_truth="mach"),
+    Campaign("do-disturbance", "9.7", "DO-SMC: disturbance estimate against the true disturbance, q-step",
+             (_s("DO-SMC", "do-smc", "q-step", FOUR_POINTS),),
+             extra_signal="disturbance_estimate_rad_s2", extra_truth="disturbance_true_rad_s2"),
+    Campaign("do-smc-vs-smc", "9.8, 9.9", "DO-SMC against the original smoothed SMC at the four points",
+             (_s("SMC", "smc-sat", "q-step", FOUR_POINTS), _s("DO-SMC", "do-smc", "q-step", FOUR_POINTS))),
+    Campaign("do-smc-p-term", "9.10-9.12", "DO-SMC with and without the P term (kp = 1.5)",
+             (_s("DO-SMC", "do-smc", "q-step", FOUR_POINTS), _s("DO-SMC-P", "do-smc-p", "q-step", FOUR_POINTS))),
+    Campaign("best-of-each", "9.13", "PI NDI, PI SMC and adaptive P-SMC at the four points, q-step",
+             tuple(_s(label, c, "q-step", FOUR_POINTS) for label, c in
+                   (("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi"), ("adaptive P-SMC", "do-smc-p")))),
+    Campaign("m08-comparison", "9.14", "P NDI, adaptive P NDI and adaptive P-SMC at M 0.8, 40,000 ft",
+             (_s("P NDI", "ndi-p", "q-step", ["0.8/40000"]),
+              _s("adaptive P NDI", "adaptive-ndi", "q-step", ["0.8/40000"], design_point="0.8/40000",
+                 initial_mach="0.85"),
+              _s("adaptive P-SMC", "do-smc-p", "q-step", ["0.8/40000"]))),
+    Campaign("appendix-c", "Appendix C", "PI NDI, PI SMC and adaptive P-SMC at FC5-FC10",
+             tuple(_s(label, c, "q-step", APPENDIX_C_POINTS) for label, c in
+                   (("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi"), ("adaptive P-SMC", "do-smc-p")))),
+    Campaign("civil-turbulence", "section 7.5", "Control activity under moderate turbulence (civil requirement)",
+             tuple(_s(label, c, "q-step", FOUR_POINTS, turbulence=True) for label, c in
+                   (("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi"), ("adaptive P-SMC", "do-smc-p")))),
+)}
+
+
+@dataclass
+class CampaignRuns:
+    """Results by series key, and the tidy tables built from them."""
+
+    results: dict[tuple, list[Result]] = field(default_factory=dict)
+
+
+def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result]:
+    controller = make_controller(series.controller, dict(series.params))
+    backend = make_backend(series.turbulence, seed)
+    results = simulate(backend, controller, scenario_by_name(series.scenario), points_of(series.points),
+                       seed=seed if series.turbulence else None)
+    for result in results:
+        add_true_disturbance(result, controller)
+    return results
+
+
+def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callable | None = None) -> CampaignRuns:
+    """Run every distinct series of the named campaigns; ``progress(done, total, label)`` after each."""
+    unique: dict[tuple, Series] = {}
+    for name in names:
+        for series in CAMPAIGNS[name].series:
+            unique.setdefault(series.key(), series)
+    runs = CampaignRuns()
+    for done, (key, series) in enumerate(unique.items(), start=1):
+        runs.results[key] = run_series(series, make_backend, seed)
+        if progress is not None:
+            progress(done, len(unique), f"{series.controller} {series.scenario}")
+    return runs
+
+
+def metrics_table(names, runs: CampaignRuns) -> pd.DataFrame:
+    """One row per campaign x series x point: status and every metric of the graded response."""
+    rows = []
+    for name in names:
+        for series in CAMPAIGNS[name].series:
+            for point_name, result in zip(series.points, runs.results[series.key()]):
+                rows.append({"campaign": name, "series": series.label, "controller": series.controller,
+                             "scenario": series.scenario, "point": point_name, "status": result.status,
+                             **result.metrics})
+    return pd.DataFrame(rows)
+
+
+def histories(names, runs: CampaignRuns, signals=("q_rad_s", "p_rad_s", "r_rad_s", "elevator_rad")) -> pd.DataFrame:
+    """Long table of time histories: campaign, series, point, time_s and the chosen signals."""
+    frames = []
+    for name in names:
+        for series in CAMPAIGNS[name].series:
+            for point_name, result in zip(series.points, runs.results[series.key()]):
+                frame = result.data[["time_s", *signals]].copy()
+                frame.insert(0, "point", point_name)
+                frame.insert(0, "series", series.label)
+                frame.insert(0, "campaign", name)
+                frames.append(frame)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def tracked_signal(series: Series) -> tuple[str, str]:
+    """The graded signal of a series and its command column."""
+    tracking = scenario_by_name(series.scenario).tracking
+    return tracking.signal, tracking.command
+
+
+def final_value(result: Result, column: str) -> float:
+    values = result.data[column].to_numpy()
+    finite = values[np.isfinite(values)]
+    return float(finite[-1]) if len(finite) else float("nan")

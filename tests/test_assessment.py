@@ -1,0 +1,77 @@
+"""A reduced assessment end to end: the report's files exist and its tables hold numbers."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.campaigns import CAMPAIGNS, histories, run_campaigns
+from harness.cli import main
+from harness.native import NativeBackend
+
+REDUCED = ["smc-smoothing", "best-of-each", "do-disturbance"]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("assessment")
+    code = main(["assess", "--campaign", *REDUCED, "--out", str(out), "--quiet"])
+    assert code == 0
+    return out
+
+
+def test_report_files(report):
+    for name in ("index.html", "report.md", "metrics.csv", "thesis_vs_ours.csv", "levels.csv",
+                 *(f"{c}.png" for c in REDUCED), "do-disturbance_disturbance_estimate_rad_s2.png"):
+        assert (report / name).stat().st_size > 100, name
+    page = (report / "index.html").read_text()
+    assert page.count("data:image/png;base64,") == len(REDUCED) + 1  # self-contained
+    assert "<table" in page and "http" not in page.split("<body>")[1][:200]
+
+
+def test_metric_tables_hold_numbers(report):
+    metrics = pd.read_csv(report / "metrics.csv")
+    assert set(metrics["campaign"]) == set(REDUCED)
+    assert len(metrics) == 2 + 12 + 4
+    steps = metrics[metrics["scenario"] == "q-step"]
+    assert steps["rise_time_s"].notna().all() and (steps["rise_time_s"] > 0).all()
+    assert steps["short_period_level"].between(1, 4).all()
+    assert steps["loes_zeta"].gt(0).all() and steps["t72_pass"].isin([True, False]).all()
+    levels = pd.read_csv(report / "levels.csv", index_col=0)
+    assert list(levels.columns) == ["climb", "cruise", "descent", "approach"]
+    assert np.isfinite(levels.to_numpy(dtype=float)).any()
+
+
+def test_thesis_vs_ours(report):
+    claims = pd.read_csv(report / "thesis_vs_ours.csv", keep_default_na=False)
+    assert list(claims.columns) == ["claim", "thesis_section", "thesis_value", "ours_value", "unit", "difference",
+                                    "reason"]
+    assert len(claims) >= 20
+    assert pd.to_numeric(claims["ours_value"]).notna().all()
+    rise = claims[claims["claim"] == "adaptive P-SMC at cruise: rise time about 1 s"].iloc[0]
+    assert float(rise["ours_value"]) == pytest.approx(0.88, abs=0.1)
+    # where the difference is beyond the claim's tolerance, a reason is given
+    assert (claims.loc[claims["difference"] == "not kept", "reason"] != "").all()
+
+
+def test_campaign_histories_are_tidy():
+    runs = run_campaigns(["smc-p-term"], lambda turbulent, seed: NativeBackend())
+    frame = histories(["smc-p-term"], runs)
+    assert set(frame["series"]) == {"SMC", "P-SMC"} and set(frame["point"]) == {"cruise"}
+    assert {"time_s", "q_rad_s", "elevator_rad"} <= set(frame.columns)
+
+
+def test_every_campaign_names_its_figures_and_unknown_names_are_refused(capsys, tmp_path):
+    assert all(c.figures and c.series for c in CAMPAIGNS.values())
+    assert main(["assess", "--campaign", "fig-7.6", "--out", str(tmp_path)]) == 2
+    assert "Unknown campaign 'fig-7.6'; known campaigns: ndi-desired-dynamics" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_assessment_on_jsbsim_lists_disagreements(tmp_path):
+    assert main(["assess", "--backend", "jsbsim", "--campaign", "smc-p-term", "--out", str(tmp_path), "--quiet"]) == 0
+    disagreements = pd.read_csv(tmp_path / "disagreements.csv")
+    assert list(disagreements.columns) == ["campaign", "series", "point", "metric", "jsbsim", "native"]
+    assert "Where JSBSim and the native plant disagree" in (tmp_path / "report.md").read_text()
