@@ -10,7 +10,9 @@
 - jsbsim_backend_steps_per_s: one case on the JSBSim backend, backend.step in a bare loop;
 - jsbsim_bare_steps_per_s: fdm.run() alone on the same aircraft and case (commands set once);
 - jsbsim_overhead_ratio: backend time per step over bare time per step;
-- native_vs_jsbsim_ratio: native single-case steps per second over the JSBSim backend's.
+- native_vs_jsbsim_ratio: native single-case steps per second over the JSBSim backend's;
+- with --assess: assess_native_s, the wall time of the full assessment on the native backend (all
+  campaigns, report written to a temporary folder), once (it takes about two minutes).
 Each figure is the best of three repetitions of at least --seconds of work.
 """
 
@@ -69,6 +71,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--seconds", type=float, default=2.0, help="minimum work per repetition")
+    parser.add_argument("--assess", action="store_true", help="also time the full native assessment")
     args = parser.parse_args()
 
     single_steps, batch_cases, batch_steps = 500, 1000, 50
@@ -107,6 +110,17 @@ def main() -> int:
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
+    if args.assess:
+        import contextlib
+        import io
+        import tempfile
+
+        from harness.cli import main as cli_main
+
+        with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
+            start = time.perf_counter()
+            cli_main(["assess", "--out", out, "--quiet"])
+            figures["assess_native_s"] = time.perf_counter() - start
     if args.json:
         print(json.dumps(figures, indent=2))
     else:

@@ -71,6 +71,9 @@ def grade(names, runs: CampaignRuns) -> pd.DataFrame:
                     m["control_activity_pct"] if series.turbulence else None)
                 row.update({f"civil_{k}": v for k, v in civil.items()})
                 row.update(_equivalent_system(series, point, point_name, d, inside, amplitude, tracking.signal))
+                if series.scenario == "q-pulse" and result.status == "ok":
+                    row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
+                                                 d["theta_pert_rad"].to_numpy(), window[1]))
                 extra.append(row)
     return pd.concat([table, pd.DataFrame(extra)], axis=1)
 
@@ -147,6 +150,70 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
     return path
 
 
+def pilot_cstar(data: pd.DataFrame, pilot_station_ft: float = 86.0) -> np.ndarray:
+    """C* (3.12) from a run: n_z at the pilot (CG load factor change plus x_p q-dot / g) and q."""
+    g = float(gravity_fps2(data["altitude_ft"].iloc[0]))
+    q_dot = np.gradient(data["q_rad_s"].to_numpy(), data["time_s"].to_numpy())
+    nz_pilot = data["nz_g"].to_numpy() - data["nz_g"].iloc[0] + pilot_station_ft * q_dot / g
+    return criteria.cstar(nz_pilot, data["q_rad_s"].to_numpy(), g_fps2=g)
+
+
+def cstar_figure(runs: CampaignRuns, campaign_name: str, path: Path) -> Path:
+    """C* time histories of a campaign's series (no envelope is graded: none with numbers was found)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    campaign = CAMPAIGNS[campaign_name]
+    points = list(dict.fromkeys(p for s in campaign.series for p in s.points))
+    fig, axes = plt.subplots(1, len(points), figsize=(4.2 * len(points), 3.4), squeeze=False)
+    for ax, point_name in zip(axes[0], points):
+        for series in campaign.series:
+            if point_name in series.points:
+                d = runs.results[series.key()][series.points.index(point_name)].data
+                ax.plot(d["time_s"], pilot_cstar(d), label=series.label, linewidth=1.1)
+        ax.set_title(point_name)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("C* change (g)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="x-small")
+    fig.suptitle(f"C* = n_z,pilot + (400 / g) q for {campaign.title} (not graded: no sourced envelope)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
+    """MIL-F-8785C levels of the bare aircraft's modes at the points (linearised native plant)."""
+    from harness.flight_points import point_by_name
+    from harness.linear import lateral_modes, linearise, longitudinal_modes
+
+    rows = []
+    for name in point_names:
+        point = point_by_name(name)
+        longitudinal, lateral = linearise(point)
+        lon, lat = longitudinal_modes(longitudinal), lateral_modes(lateral)
+        category = _category(name)
+        sp = lon["short_period"]
+        n_alpha = _n_alpha(point)
+        rows.append({
+            "point": name, "category": category,
+            "short_period_zeta": sp["zeta"], "short_period_omega_rad_s": sp["omega_rad_s"],
+            "cap_1_s2": sp["omega_rad_s"] ** 2 / n_alpha,
+            "short_period_level": max(criteria.short_period_damping_level(sp["zeta"], category),
+                                      criteria.cap_level(sp["omega_rad_s"] ** 2 / n_alpha, sp["omega_rad_s"],
+                                                         n_alpha, category)),
+            "phugoid_level": criteria.phugoid_level(lon["phugoid"]["zeta"], lon["phugoid"]["omega_rad_s"]),
+            "dutch_roll_level": criteria.dutch_roll_level(lat["dutch_roll"]["zeta"], lat["dutch_roll"]["omega_rad_s"],
+                                                          category),
+            "roll_mode_level": criteria.roll_mode_level(-1.0 / lat["roll"]["eigenvalue_1_s"]),
+            "spiral_level": criteria.spiral_level(lat["spiral"]["eigenvalue_1_s"], category),
+        })
+    return pd.DataFrame(rows)
+
+
 # -- the report --------------------------------------------------------------------------------------
 
 def levels_map(graded: pd.DataFrame) -> pd.DataFrame:
@@ -205,6 +272,9 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     claims.to_csv(files["claims"], index=False)
     levels = levels_map(graded)
     levels.to_csv(files["levels"])
+    bare = open_loop_levels()
+    files["open_loop_levels"] = out / "open_loop_levels.csv"
+    bare.to_csv(files["open_loop_levels"], index=False)
     if disagreement is not None:
         files["disagreements"] = out / "disagreements.csv"
         disagreement.to_csv(files["disagreements"], index=False)
@@ -215,18 +285,30 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         if campaign.extra_signal:
             figures[name].append(campaign_figure(name, runs, out / f"{name}_{campaign.extra_signal}.png",
                                                  campaign.extra_signal, campaign.extra_truth))
+        if name == "best-of-each":
+            figures[name].append(cstar_figure(runs, name, out / f"{name}_cstar.png"))
     summary = summary_table(graded)
     shown = ["series", "point", "status", "delay_time_s", "rise_time_s", "peak_time_s", "settling_time_5pct_s",
-             "overshoot_pct", "steady_state_error_pct", "control_activity_pct", "t72_pass", "short_period_level"]
+             "overshoot_pct", "steady_state_error_pct", "control_activity_pct", "t72_pass", "short_period_level",
+             "q_m_over_q_s", "db_over_q_s_s"]
     md = [f"# B747 flight-control assessment ({backend_name} backend)", "",
           "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
           "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
           "## Summary", "", markdown_table(summary), "",
-          "## Short-period level (1-4) per controller and point", "", markdown_table(levels, index=True), "",
+          "## Short-period level (1-4) per controller and point", "",
+          "From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
+          "Category C at approach, B elsewhere; 4 = worse than Level 3).", "", markdown_table(levels, index=True), "",
+          "## The bare aircraft's levels (MIL-F-8785C Class III)", "", markdown_table(bare), "",
+          "Dropback (`q_m_over_q_s`, `db_over_q_s_s`, from the pulse runs) and C* are computed, not graded: "
+          "no boundary with a primary source was found (harness/criteria.py).", "",
           "## The thesis's claims against ours", "", markdown_table(claims), ""]
     body = [f"<h1>B747 flight-control assessment ({html.escape(backend_name)} backend)</h1>",
             "<h2>Summary</h2>", summary.to_html(index=False),
-            "<h2>Short-period level (1-4) per controller and point</h2>", levels.to_html(),
+            "<h2>Short-period level (1-4) per controller and point</h2>",
+            "<p>From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
+            "Category C at approach, B elsewhere; 4 = worse than Level 3).</p>", levels.to_html(),
+            "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", bare.to_html(index=False),
+            "<p>Dropback and C* are computed, not graded: no boundary with a primary source was found.</p>",
             "<h2>The thesis's claims against ours</h2>", claims.to_html(index=False)]
     if disagreement is not None:
         md += ["## Where JSBSim and the native plant disagree", "",
