@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-import numpy as np
 import pandas as pd
 
 from controllers import make_controller
@@ -167,15 +166,3 @@ def histories(names, runs: CampaignRuns, signals=("q_rad_s", "p_rad_s", "r_rad_s
                 frame.insert(0, "campaign", name)
                 frames.append(frame)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-
-
-def tracked_signal(series: Series) -> tuple[str, str]:
-    """The graded signal of a series and its command column."""
-    tracking = scenario_by_name(series.scenario).tracking
-    return tracking.signal, tracking.command
-
-
-def final_value(result: Result, column: str) -> float:
-    values = result.data[column].to_numpy()
-    finite = values[np.isfinite(values)]
-    return float(finite[-1]) if len(finite) else float("nan")

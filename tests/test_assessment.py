@@ -1,6 +1,5 @@
 """A reduced assessment end to end: the report's files exist and its tables hold numbers."""
 
-import json
 
 import numpy as np
 import pandas as pd
@@ -26,7 +25,8 @@ def test_report_files(report):
                  *(f"{c}.png" for c in REDUCED), "do-disturbance_disturbance_estimate_rad_s2.png"):
         assert (report / name).stat().st_size > 100, name
     page = (report / "index.html").read_text()
-    assert page.count("data:image/png;base64,") == len(REDUCED) + 1  # self-contained
+    # self-contained: one figure per campaign, the disturbance figure and the best-of-each C* figure
+    assert page.count("data:image/png;base64,") == len(REDUCED) + 2
     assert "<table" in page and "http" not in page.split("<body>")[1][:200]
 
 
