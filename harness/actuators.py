@@ -10,6 +10,7 @@ Commands and positions are perturbations from the trim deflection, in rad.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -95,7 +96,9 @@ def _floats(text: str) -> tuple[float, ...]:
     return tuple(float(x) for x in text.split())
 
 
+@functools.lru_cache(maxsize=None)
 def actuator_specs(rudder_variant: str = "thesis") -> dict[str, ActuatorSpec]:
+    """The three actuators of the packaged data (read once per process and variant; do not modify)."""
     if rudder_variant not in RUDDER_VARIANTS:
         raise HarnessError(
             f"Unknown rudder actuator variant '{rudder_variant}'; accepted: {', '.join(RUDDER_VARIANTS)}."

@@ -49,6 +49,7 @@ class NativeBackend(BackendBase):
         schedule: ScheduleTable | None = None,
         actuators: str = "thesis",
         turbulence: DrydenTurbulence | None = None,
+        derivative_scales: np.ndarray | None = None,
     ):
         if equations not in EQUATION_VARIANTS:
             raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
@@ -59,6 +60,9 @@ class NativeBackend(BackendBase):
         self.rudder_variant = rudder_variant
         self.actuator_model = actuators
         self.turbulence = turbulence
+        # scale factors on the tables' quantities, shape (n_quantities, N) for a batch of N: the
+        # parameter uncertainty of a Monte Carlo case (1 everywhere is the nominal aircraft)
+        self.derivative_scales = derivative_scales
         if actuators not in ACTUATOR_MODELS:
             raise HarnessError(f"Unknown actuator model '{actuators}'; accepted: {', '.join(ACTUATOR_MODELS)}.")
         self.schedule = default_schedule() if schedule is None else schedule
@@ -106,6 +110,8 @@ class NativeBackend(BackendBase):
         surfaces = self._actuators.step(commands, state.vc_kts)
         x = self._x
         coefficients = self.schedule.lookup(state.mach, state.altitude_ft)
+        if self.derivative_scales is not None:
+            coefficients = coefficients * self.derivative_scales
         g = gravity_fps2(state.altitude_ft)
         dt, ref, variant = self.dt_s, self._ref, self.equations
         gust = self.turbulence.step() if self.turbulence is not None else None

@@ -11,6 +11,7 @@ JSBSim's do): the Result records when and how far.
 from __future__ import annotations
 
 import contextlib
+import functools
 import platform
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -27,7 +28,7 @@ from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
 from harness.metrics import METRIC_KEYS, step_metrics
 from harness.scenarios import Scenario
-from harness.state import COMMAND_FIELDS, STATE_FIELDS, sample_time_s
+from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, State, sample_time_s
 from harness.units import RAD_PER_DEG
 
 # Physical bounds beyond which a case is called diverged: |value| <= bound, or low <= value <= high.
@@ -66,6 +67,7 @@ class Result:
         }
 
 
+@functools.lru_cache(maxsize=1)
 def package_versions() -> dict[str, str]:
     versions = {"python": platform.python_version()}
     for package in ("b747-harness", "numpy", "scipy", "pandas"):
@@ -119,8 +121,17 @@ def simulate(
     points: Sequence[FlightPoint],
     duration_s: float | None = None,
     seed: int | None = None,
+    sensor_noise: dict[str, float] | None = None,
+    noise_seeds=None,
+    fields: tuple[str, ...] | None = None,
 ) -> list[Result]:
-    """Run the scenario at every point (one case each, in lockstep) and return one Result per case."""
+    """Run the scenario at every point (one case each, in lockstep) and return one Result per case.
+
+    ``sensor_noise`` maps State fields to the standard deviation of white noise added to what the
+    controller sees (the recorded state stays true); case i draws from a generator seeded by
+    ``noise_seeds[i]`` (default: (seed, i)). ``fields`` records only those State fields (with what
+    the metrics and the envelope need), to keep big batches small.
+    """
     duration_s = scenario.duration_s if duration_s is None else float(duration_s)
     check_duration(duration_s)
     state = backend.reset(points)
@@ -128,13 +139,16 @@ def simulate(
     controller.reset(state, dt)
     n_cases = state.n_cases
     n_steps = int(round(duration_s / dt))
-    record = np.full((n_steps + 1, len(STATE_FIELDS), n_cases), np.nan)
+    recorded = _recorded_fields(fields, scenario)
+    rows = np.array([STATE_INDEX[name] for name in recorded])
+    record = np.full((n_steps + 1, len(recorded), n_cases), np.nan)
     commands = {name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS}
     signals: dict[str, np.ndarray] = {}  # the controller's own signals, recorded after each update
     alive = np.ones(n_cases, dtype=bool)
     last_row = np.full(n_cases, n_steps)
     stops: list[dict | None] = [None] * n_cases
     statuses = ["ok"] * n_cases
+    noise = _SensorNoise(sensor_noise, noise_seeds, seed, n_cases) if sensor_noise else None
 
     def stop(case: int, k: int, status: str, reason: str) -> None:
         alive[case] = False
@@ -145,16 +159,18 @@ def simulate(
     for k in range(n_steps + 1):
         for case, reason in _divergences(state, alive):
             stop(case, k, "diverged", reason)
-        record[k] = state.values
+        record[k] = state.values[rows]
         t = sample_time_s(k, dt)
         command = scenario.command(t)
         for name in COMMAND_FIELDS:
             commands[name][k] = getattr(command, name)
         if k == n_steps or not alive.any():
             break
-        surfaces = controller.update(t, state, command)
+        surfaces = controller.update(t, noise.seen(state) if noise else state, command)
         for name, value in controller.signals().items():
-            signals.setdefault(name, np.full((n_steps + 1, n_cases), np.nan))[k] = value
+            if name not in signals:
+                signals[name] = np.full((n_steps + 1, n_cases), np.nan)
+            signals[name][k] = value
         surfaces = Surfaces(*surfaces).for_cases(n_cases)
         finite = np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad) & np.isfinite(surfaces.rudder_rad)
         for case in np.nonzero(alive & ~finite)[0]:
@@ -166,10 +182,29 @@ def simulate(
             state = backend.step(surfaces)
 
     return [
-        _case_result(i, record, commands, signals, last_row[i], statuses[i], stops[i], backend, controller,
-                     scenario, points[i], duration_s, seed)
+        _case_result(i, record, recorded, commands, signals, last_row[i], statuses[i], stops[i], backend,
+                     controller, scenario, points[i], duration_s, seed)
         for i in range(n_cases)
     ]
+
+
+class _SensorNoise:
+    """White measurement noise on chosen State fields, one seeded generator per case."""
+
+    def __init__(self, std_by_field: dict[str, float], noise_seeds, seed, n_cases: int):
+        unknown = [name for name in std_by_field if name not in STATE_INDEX]
+        if unknown:
+            raise HarnessError(f"Sensor noise on '{unknown[0]}' is not possible; noisy fields must be State fields.")
+        self.rows = np.array([STATE_INDEX[name] for name in std_by_field])
+        self.std = np.array(list(std_by_field.values()), dtype=float)[:, None]
+        seeds = noise_seeds if noise_seeds is not None else [[seed or 0, i] for i in range(n_cases)]
+        self.generators = [np.random.default_rng(s) for s in seeds]
+
+    def seen(self, state: State) -> State:
+        values = state.values.copy()
+        draws = np.column_stack([g.standard_normal(len(self.rows)) for g in self.generators])
+        values[self.rows] += self.std * draws
+        return State(values)
 
 
 def _envelope(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> dict:
@@ -186,14 +221,22 @@ def _envelope(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> 
     }
 
 
-def _case_result(i, record, commands, signals, last_row, status, stop, backend, controller, scenario, point,
-                 duration_s, seed) -> Result:
+def _recorded_fields(fields, scenario: Scenario) -> tuple[str, ...]:
+    if fields is None:
+        return STATE_FIELDS
+    needed = {"time_s", "mach", "altitude_ft"}
+    if scenario.tracking is not None:
+        needed |= {scenario.tracking.signal, f"{scenario.tracking.surface}_rad"}
+    return tuple(name for name in STATE_FIELDS if name in needed or name in fields)
+
+
+def _case_result(i, record, recorded, commands, signals, last_row, status, stop, backend, controller, scenario,
+                 point, duration_s, seed) -> Result:
     rows = slice(0, last_row + 1)
-    data = pd.DataFrame(record[rows, :, i], columns=list(STATE_FIELDS))
-    for name in COMMAND_FIELDS:
-        data[name] = commands[name][rows]
-    for name, values in signals.items():
-        data[name] = values[rows, i]
+    columns = {name: record[rows, j, i] for j, name in enumerate(recorded)}
+    columns.update({name: commands[name][rows] for name in COMMAND_FIELDS})
+    columns.update({name: values[rows, i] for name, values in signals.items()})
+    data = pd.DataFrame(columns)
     ref = backend.references[i]
     metadata = {
         "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},

@@ -64,12 +64,15 @@ class _DiscreteFilter:
 class DrydenTurbulence:
     """Gust velocities (u, v, w, ft/s, body axes taken as the Dryden axes) for N cases."""
 
-    def __init__(self, severity: str = "moderate", seed: int = 0):
+    def __init__(self, severity: str = "moderate", seed: int = 0, case_seeds=None):
+        """``case_seeds`` (one per case) replace the (seed, case index) seeding, so that a case of a
+        sweep draws the same gusts whatever batch it runs in."""
         if severity not in SEVERITIES:
             raise HarnessError(f"Turbulence severity '{severity}' is not available; accepted: {', '.join(SEVERITIES)} "
                                "(the only intensity table with a source here).")
         self.severity = severity
         self.seed = int(seed)
+        self.case_seeds = None if case_seeds is None else [int(x) for x in case_seeds]
 
     def reset(self, altitudes_ft, tas_fps, dt_s: float) -> None:
         self.dt_s = dt_s
@@ -85,7 +88,8 @@ class DrydenTurbulence:
                     k = sigma * math.sqrt(length / (math.pi * v))
                     numerator, denominator = [k * math.sqrt(3) * tau, k], [tau * tau, 2 * tau, 1.0]
                 filters.append(_DiscreteFilter(numerator, denominator, dt_s))
-            self._cases.append((np.random.default_rng([self.seed, i]), filters))
+            seed = [self.seed, i] if self.case_seeds is None else self.case_seeds[i]
+            self._cases.append((np.random.default_rng(seed), filters))
         self._noise_sigma = math.sqrt(math.pi / dt_s)
 
     def step(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,200 @@
+"""Sweeps: the spec, the executors agreeing, the store surviving interruption, corruption and lost workers."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import controllers
+from controllers.open_loop import OpenLoop
+from harness.cli import main
+from harness.errors import HarnessError
+from harness.sweep import WORKER_LOST, run_sweep, run_unit, work_units
+from harness.sweep_spec import load_spec, parse_spec
+
+REPO = Path(__file__).resolve().parents[1]
+SPEC = """
+[sweep]
+name = "test"
+seed = 11
+duration_s = 3.0
+scenarios = ["q-step"]
+batch_size = 4
+
+[[controllers]]
+name = "do-smc-p"
+[controllers.grid]
+kp = [1.0, 1.5]
+
+[points]
+names = ["cruise"]
+mach = [0.5, 0.8]
+altitude_ft = [10000, 30000]
+
+[uncertainty]
+samples = 2
+method = "lhs"
+derivatives = { Mde = 0.2, Mq = 0.2 }
+sensor_noise = { q_rad_s = 1e-4 }
+"""
+
+
+def write_spec(tmp_path, text=SPEC, name="spec.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_spec_expands_into_reproducible_cases(tmp_path):
+    spec = load_spec(write_spec(tmp_path))
+    cases = list(spec.cases())
+    assert spec.n_cases == len(cases) == 2 * 5 * 2
+    assert len({c.key() for c in cases}) == len(cases)
+    scales = {c.sample: dict(c.scales) for c in cases}
+    assert all(0.8 <= v <= 1.2 for s in scales.values() for v in s.values())
+    # Latin hypercube: the two samples fall in different halves of each range
+    for name in ("Mde", "Mq"):
+        assert sorted(s[name] > 1.0 for s in scales.values()) == [False, True]
+    assert load_spec(write_spec(tmp_path)).scales(1) == spec.scales(1)  # from the seed alone
+    # a case re-run alone gives the numbers it gives in its batch
+    (unit_key, unit), *_ = list(work_units(spec))
+    together, _ = run_unit(unit)
+    alone, _ = run_unit(unit[2:3])
+    assert alone[0]["key"] == together[2]["key"]
+    assert alone[0]["rise_time_s"] == pytest.approx(together[2]["rise_time_s"], rel=1e-12)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace('seed = 11', 'seed = 11\nsede = 3'), "Unknown key 'sede' in [sweep]"),
+    (lambda t: t + "\n[plots]\nx = 1\n", "Unknown section '[plots]'"),
+    (lambda t: t.replace("mach = [0.5, 0.8]", "mach = [0.5, 0.95]"), "points.mach holds 0.95, outside the data envelope"),
+    (lambda t: t.replace("kp = [1.0, 1.5]", "kp = []"), "'controllers.grid.kp' is empty"),
+    (lambda t: t.replace('method = "lhs"', 'method = "sobol"'), "uncertainty.method = 'sobol' is not accepted"),
+    (lambda t: t.replace("Mde = 0.2", "Mdx = 0.2"), "names 'Mdx', which is not a derivative"),
+    (lambda t: t.replace("kp = [1.0, 1.5]", "kp = [-1.0]"), "must be positive"),
+    (lambda t: t.replace('scenarios = ["q-step"]', 'scenarios = []'), "'sweep.scenarios' is empty"),
+])
+def test_malformed_specs_are_refused_naming_the_key(tmp_path, capsys, edit, message):
+    path = write_spec(tmp_path, edit(SPEC))
+    with pytest.raises(HarnessError, match=message.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")):
+        load_spec(path)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("b747-harness: error:")
+
+
+def test_an_enormous_product_is_streamed():
+    spec = parse_spec({"sweep": {"batch_size": 100},
+                       "points": {"mach": list(np.linspace(0.2, 0.9, 100)), "altitude_ft": list(np.linspace(0, 40000, 100))},
+                       "uncertainty": {"samples": 100_000, "derivatives": {"Mq": 0.1}}})
+    assert spec.n_cases == 1_000_000_000
+    start = time.perf_counter()
+    _, first = next(iter(work_units(spec)))
+    assert len(first) == 100 and time.perf_counter() - start < 2.0
+
+
+@pytest.mark.slow
+def test_serial_pool_and_dask_give_identical_metrics(tmp_path):
+    spec = load_spec(write_spec(tmp_path))
+    frames = {}
+    for label, workers, scheduler in (("serial", 1, None), ("pool", 2, None), ("dask", 2, "local")):
+        results = run_sweep(spec, tmp_path / label, workers, scheduler, quiet=True)
+        frames[label] = results.sort_values("key").reset_index(drop=True)
+    columns = ["key", "status", "rise_time_s", "overshoot_pct", "steady_state_error_pct", "settling_time_5pct_s"]
+    assert (frames["serial"]["status"] == "ok").all() and len(frames["serial"]) == 20
+    assert frames["serial"][columns].equals(frames["pool"][columns])
+    assert frames["serial"][columns].equals(frames["dask"][columns])
+
+
+def test_corrupt_store_file_is_detected_and_recomputed(tmp_path, capsys):
+    path = write_spec(tmp_path)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    parts = sorted((out / "parts").glob("*.parquet"))
+    victim = parts[1]
+    victim.write_bytes(victim.read_bytes()[:100])
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert f"corrupt store file {victim.name}" in capsys.readouterr().err
+    results = pd.read_parquet(out / "results.parquet")
+    assert len(results) == 20 and results["key"].is_unique
+
+
+def test_sigint_then_resume_runs_each_case_exactly_once(tmp_path):
+    spec_text = SPEC.replace("batch_size = 4", "batch_size = 1").replace("duration_s = 3.0", "duration_s = 8.0")
+    path = write_spec(tmp_path, spec_text)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "harness", "sweep", str(path), "--out", str(out), "--workers", "1", "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    process = subprocess.Popen(command, cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((out / "parts").glob("*.parquet"))) < 3:
+        time.sleep(0.1)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    first = {p.name: p.stat().st_mtime_ns for p in (out / "parts").glob("*.parquet")}
+    assert 3 <= len(first) < 20
+    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    results = pd.read_parquet(out / "results.parquet")
+    assert len(results) == 20 and results["key"].is_unique
+    for name, mtime in first.items():  # no completed case run again
+        assert (out / "parts" / name).stat().st_mtime_ns == mtime
+
+
+class _KillOnce(OpenLoop):
+    """Kills its worker process the first time it runs anywhere (a marker file remembers)."""
+
+    name = "kill-once"
+    marker: Path
+
+    def update(self, t_s, state, command):
+        if not self.marker.exists():
+            self.marker.write_text("killed")
+            os._exit(1)
+        return super().update(t_s, state, command)
+
+
+class _KillAlways(OpenLoop):
+    name = "kill-always"
+
+    def update(self, t_s, state, command):
+        os._exit(1)
+
+
+@pytest.fixture
+def killers(tmp_path):
+    _KillOnce.marker = tmp_path / "killed-once"
+    controllers.BUILTIN_CONTROLLERS.update({"kill-once": _KillOnce, "kill-always": _KillAlways})
+    yield
+    for name in ("kill-once", "kill-always"):
+        controllers.BUILTIN_CONTROLLERS.pop(name)
+
+
+def test_a_killed_worker_is_retried_once_then_its_cases_fail(tmp_path, killers):
+    text = SPEC.replace('name = "do-smc-p"\n[controllers.grid]\nkp = [1.0, 1.5]',
+                        'name = "kill-once"\n\n[[controllers]]\nname = "kill-always"\n\n[[controllers]]\nname = "none"')
+    text = text.replace('sensor_noise = { q_rad_s = 1e-4 }', '')
+    spec = load_spec(write_spec(tmp_path, text))
+    results = run_sweep(spec, tmp_path / "out", workers=2, quiet=True)
+    assert len(results) == spec.n_cases == 30 and results["key"].is_unique
+    by_controller = results.groupby("controller")["status"]
+    assert set(by_controller.get_group("kill-once")) == {"ok"}  # lost once, retried, done
+    assert set(by_controller.get_group("none")) == {"ok"}
+    lost = results[results["controller"] == "kill-always"]
+    assert set(lost["status"]) == {"failed"} and set(lost["reason"]) == {WORKER_LOST}
+
+
+def test_a_raising_controller_fails_its_cases_and_the_sweep_goes_on(tmp_path):
+    text = SPEC.replace("kp = [1.0, 1.5]", "kp = [1.0]").replace('name = "test"', 'name = "raise"')
+    spec = load_spec(write_spec(tmp_path, text))
+    (unit_key, cases), *_ = list(work_units(spec))
+    records, _ = run_unit([cases[0].__class__(**{**cases[0].__dict__, "scenario": "q-step", "dt_s": 0.5})])
+    assert records[0]["status"] == "failed" and "Step 0.5 s is not accepted" in records[0]["reason"]
