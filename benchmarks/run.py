@@ -11,6 +11,9 @@
 - jsbsim_bare_steps_per_s: fdm.run() alone on the same aircraft and case (commands set once);
 - jsbsim_overhead_ratio: backend time per step over bare time per step;
 - native_vs_jsbsim_ratio: native single-case steps per second over the JSBSim backend's;
+- with --sweep: the sweep figures of benchmarks/sweep.py (throughput of a 1,000-case closed-loop batch,
+  JSBSim against native per case, 2 workers against 1, Dask against the pool, peak memory of a
+  100,000-case sweep; about two minutes);
 - with --assess: assess_native_s, the wall time of the full assessment on the native backend (all
   campaigns, report written to a temporary folder), once (it takes about two minutes).
 Each figure is the best of three repetitions of at least --seconds of work.
@@ -72,6 +75,7 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--seconds", type=float, default=2.0, help="minimum work per repetition")
     parser.add_argument("--assess", action="store_true", help="also time the full native assessment")
+    parser.add_argument("--sweep", action="store_true", help="also run the sweep benchmarks (benchmarks/sweep.py)")
     args = parser.parse_args()
 
     single_steps, batch_cases, batch_steps = 500, 1000, 50
@@ -121,6 +125,11 @@ def main() -> int:
             start = time.perf_counter()
             cli_main(["assess", "--out", out, "--quiet"])
             figures["assess_native_s"] = time.perf_counter() - start
+    if args.sweep:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from sweep import sweep_figures
+
+        figures.update(sweep_figures())
     if args.json:
         print(json.dumps(figures, indent=2))
     else:

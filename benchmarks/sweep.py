@@ -43,10 +43,7 @@ def _timed(function) -> float:
     return time.perf_counter() - start
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
+def sweep_figures() -> dict[str, float]:
     figures = {}
 
     batch = _spec([0.5, 0.6, 0.7, 0.8, 0.9], 100, 30.0, 1000)
@@ -70,6 +67,14 @@ def main() -> int:
         figures["sweep_100k_cases_s"] = _timed(lambda: run_sweep(big, Path(out), 2, quiet=True))
     peak_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss + resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     figures["sweep_100k_peak_rss_mb"] = peak_kb / 1024
+    return figures
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    figures = sweep_figures()
     if args.json:
         print(json.dumps(figures, indent=2))
     else:

@@ -198,3 +198,13 @@ def test_a_raising_controller_fails_its_cases_and_the_sweep_goes_on(tmp_path):
     (unit_key, cases), *_ = list(work_units(spec))
     records, _ = run_unit([cases[0].__class__(**{**cases[0].__dict__, "scenario": "q-step", "dt_s": 0.5})])
     assert records[0]["status"] == "failed" and "Step 0.5 s is not accepted" in records[0]["reason"]
+
+
+def test_histories_are_stored_when_asked(tmp_path):
+    text = SPEC.replace("[uncertainty]", "[output]\nhistories = true\nlevels = true\n\n[uncertainty]")
+    spec = load_spec(write_spec(tmp_path, text))
+    results = run_sweep(spec, tmp_path / "out", workers=1, quiet=True)
+    histories = pd.concat([pd.read_parquet(p) for p in (tmp_path / "out" / "histories").glob("*.parquet")])
+    assert set(histories["key"]) == set(results["key"])
+    assert {"time_s", "q_rad_s", "elevator_rad", "theta_rad"} <= set(histories.columns)
+    assert results["short_period_level"].between(1, 4).all()
