@@ -64,7 +64,7 @@ def grade(names, runs: CampaignRuns) -> pd.DataFrame:
                 window = scenario.metric_window_s(result.metadata["duration_s"])
                 d = result.data
                 inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
-                amplitude = scenario._amplitude_rad()
+                amplitude = scenario.amplitude_rad()
                 civil = criteria.civil_requirements(
                     d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
                     point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
@@ -130,7 +130,7 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
             command = scenario_by_name(first.scenario).tracking.command
             ax.plot(d["time_s"], d[command] / DEG, "k--", linewidth=1.0, label="command")
             if first.scenario.endswith("step"):
-                amplitude = scenario_by_name(first.scenario)._amplitude_rad() / DEG
+                amplitude = scenario_by_name(first.scenario).amplitude_rad() / DEG
                 ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_pct"] / 100), color="tab:red",
                            linestyle=":", linewidth=0.8, label="Table 7.2 overshoot")
                 for band in (0.95, 1.05):

@@ -71,7 +71,8 @@ class Scenario:
             params[name] = number
         return replace(self, params=params)
 
-    def _amplitude_rad(self) -> float:
+    def amplitude_rad(self) -> float:
+        """The step, pulse or doublet amplitude in rad or rad/s."""
         if "amplitude_deg_s" in self.params:
             return self.params["amplitude_deg_s"] * RAD_PER_DEG
         return self.params.get("amplitude_deg", 0.0) * RAD_PER_DEG
@@ -83,14 +84,14 @@ class Scenario:
             return 0.0
         start = p["start_s"]
         if self.shape == "step":
-            return self._amplitude_rad() if t_s >= start else 0.0
+            return self.amplitude_rad() if t_s >= start else 0.0
         if self.shape == "pulse":
-            return self._amplitude_rad() if start <= t_s < start + p["width_s"] else 0.0
+            return self.amplitude_rad() if start <= t_s < start + p["width_s"] else 0.0
         half = p["half_period_s"]
         if start <= t_s < start + half:
-            return self._amplitude_rad()
+            return self.amplitude_rad()
         if start + half <= t_s < start + 2 * half:
-            return -self._amplitude_rad()
+            return -self.amplitude_rad()
         return 0.0
 
     def command(self, t_s: float) -> Command:

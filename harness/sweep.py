@@ -120,7 +120,7 @@ def _level(case: Case, result) -> int:
     start, end = scenario.metric_window_s(case.duration_s)
     d = result.data
     inside = (d["time_s"] >= start) & (d["time_s"] <= end)
-    y = (d["q_rad_s"][inside] - d["q_rad_s"][inside].iloc[0]) / scenario._amplitude_rad()
+    y = (d["q_rad_s"][inside] - d["q_rad_s"][inside].iloc[0]) / scenario.amplitude_rad()
     fit = criteria.fit_equivalent_system(d["time_s"][inside].to_numpy(), y.to_numpy())
     point = FlightPoint(case.mach, case.altitude_ft, case.point)
     n_alpha, category = _n_alpha(point), _category(case.point)
