@@ -17,10 +17,17 @@ BUILTIN_CONTROLLERS: dict[str, type[Controller]] = {
 
 
 def make_controller(name: str, params: dict[str, object] | None = None) -> Controller:
-    """A built-in controller by name, its parameters validated against its declaration."""
-    if name not in BUILTIN_CONTROLLERS:
-        raise HarnessError(f"Unknown controller '{name}'; known controllers: {', '.join(BUILTIN_CONTROLLERS)}.")
-    return BUILTIN_CONTROLLERS[name](**(params or {}))
+    """A controller by name (built-in, module:Class, file.py:Class or an installed plug-in), its
+    parameters validated against its declaration."""
+    from controllers.loading import resolve_controller
+
+    cls = resolve_controller(name)
+    try:
+        return cls(**(params or {}))
+    except HarnessError:
+        raise
+    except Exception as exc:
+        raise HarnessError(f"Controller '{name}' failed to start: {type(exc).__name__}: {exc}") from None
 
 
 __all__ = ["BUILTIN_CONTROLLERS", "Controller", "Parameter", "make_controller"]

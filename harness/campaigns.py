@@ -20,6 +20,7 @@ from harness.runner import Result, simulate
 from harness.scenarios import scenario_by_name
 
 FOUR_POINTS = ("climb", "cruise", "descent", "approach")
+CASE_TIME_LIMIT_S = 300.0  # wall time a case may take before a blocking controller is stopped
 APPENDIX_C_POINTS = ("FC5", "FC6", "FC7", "FC8", "FC9", "FC10")
 
 
@@ -111,6 +112,20 @@ CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
 )}
 
 
+def add_outside_campaign(reference: str) -> str:
+    """A campaign grading an outside controller at the four points, q-step, beside the thesis's best
+    (adaptive P-SMC); its name starts with 'outside:'."""
+    from controllers.loading import resolve_controller
+
+    resolve_controller(reference)  # refuse a broken plug-in now, in one sentence
+    name = f"outside:{reference}"
+    CAMPAIGNS[name] = Campaign(
+        name, "-", f"Outside controller {reference} against the thesis's best, adaptive P-SMC, q-step",
+        (_s(f"{reference} (outside)", reference, "q-step", FOUR_POINTS),
+         _s("adaptive P-SMC (thesis's best)", "do-smc-p", "q-step", FOUR_POINTS)))
+    return name
+
+
 @dataclass
 class CampaignRuns:
     """Results by series key, and the tidy tables built from them."""
@@ -122,7 +137,7 @@ def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result
     controller = make_controller(series.controller, dict(series.params))
     backend = make_backend(series.turbulence, seed)
     results = simulate(backend, controller, scenario_by_name(series.scenario), points_of(series.points),
-                       seed=seed if series.turbulence else None)
+                       seed=seed if series.turbulence else None, time_limit_s=CASE_TIME_LIMIT_S * len(series.points))
     for result in results:
         add_true_disturbance(result, controller)
     return results

@@ -124,7 +124,7 @@ def cmd_run(args) -> int:
     controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
     backend = make_backend(args)
     result = simulate(backend, controller, scenario, [point], args.duration_s,
-                      seed=args.seed if args.turbulence else None)[0]
+                      seed=args.seed if args.turbulence else None, time_limit_s=args.time_limit_s)[0]
     add_true_disturbance(result, controller)
 
     out = Path(args.out)
@@ -267,16 +267,20 @@ def cmd_script(args) -> int:
 
 def cmd_controllers(args) -> int:
     from controllers import BUILTIN_CONTROLLERS
+    from controllers.loading import outside_controllers
 
+    sources = [(BUILTIN_CONTROLLERS, "built-in"), (outside_controllers(), "plug-in")]
     listing = [{"name": name, "parameters": {k: p.default for k, p in cls.parameters.items()},
-                "equations": cls.equations, "description": cls.description}
-               for name, cls in BUILTIN_CONTROLLERS.items()]
+                "equations": getattr(cls, "equations", ""), "description": getattr(cls, "description", ""),
+                "source": source}
+               for found, source in sources for name, cls in found.items()]
     if args.json:
         print(json.dumps(listing, indent=2))
         return 0
     for entry in listing:
         params = ", ".join(f"{k}={v}" for k, v in entry["parameters"].items()) or "-"
-        print(f"{entry['name']:<22} {entry['description']}\n{'':<22} thesis {entry['equations'] or '-'}; {params}")
+        origin = "" if entry["source"] == "built-in" else " [plug-in]"
+        print(f"{entry['name']:<22} {entry['description']}{origin}\n{'':<22} thesis {entry['equations'] or '-'}; {params}")
     return 0
 
 
@@ -330,7 +334,11 @@ def cmd_assess(args) -> int:
     from harness.assessment import assess, markdown_table
     from harness.campaigns import CAMPAIGNS
 
-    names = args.campaign or list(CAMPAIGNS)
+    from harness.campaigns import add_outside_campaign
+
+    names = args.campaign or ([] if args.controller else list(CAMPAIGNS))
+    for reference in args.controller or []:
+        names.append(add_outside_campaign(reference))
     unknown = [n for n in names if n not in CAMPAIGNS]
     if unknown:
         raise HarnessError(f"Unknown campaign '{unknown[0]}'; known campaigns: {', '.join(CAMPAIGNS)}.")
@@ -404,7 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run one case and write its time histories")
     run.add_argument("--backend", default="native", help="plant backend: native (default) or jsbsim")
-    run.add_argument("--controller", default="none", help="controller name (default none)")
+    run.add_argument("--controller", default="none",
+                     help="controller: a built-in or installed name, package.module:Class or file.py:Class (default none)")
     run.add_argument("--scenario", default="elevator-doublet", help="scenario name (default elevator-doublet)")
     _add_point_options(run, "cruise")
     run.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
@@ -419,6 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="native only: rudder actuator numerator, thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
     run.add_argument("--aircraft-root", default=None, metavar="DIR",
                      help="jsbsim only: a JSBSim root holding aircraft/b747/b747.xml (default: the packaged one)")
+    run.add_argument("--time-limit-s", type=float, default=600.0,
+                     help="wall-time limit of the run; a controller that blocks stops as 'timeout' (default 600)")
     run.add_argument("--turbulence", default=None, metavar="SEVERITY",
                      help="moderate: Dryden turbulence of MIL-F-8785C (native) or JSBSim's own (jsbsim)")
     run.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
@@ -429,7 +440,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     assess = sub.add_parser("assess", help="the thesis's campaigns graded, with the report (the main job)")
     assess.add_argument("--backend", default="native", help="native (default) or jsbsim (then native too, compared)")
-    assess.add_argument("--campaign", nargs="+", action="extend", metavar="NAME", help="campaigns (default: all)")
+    assess.add_argument("--campaign", nargs="+", action="extend", metavar="NAME",
+                        help="campaigns (default: all, or none when --controller is given)")
+    assess.add_argument("--controller", action="append", metavar="NAME",
+                        help="grade an outside controller (installed name, module:Class or file.py:Class) at the "
+                             "four points beside the thesis's best, adaptive P-SMC (repeatable)")
     assess.add_argument("--out", default="assessment", help="report folder (default ./assessment)")
     assess.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
     assess.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")

@@ -13,6 +13,8 @@ from __future__ import annotations
 import contextlib
 import functools
 import platform
+import signal
+import threading
 from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Sequence
@@ -124,13 +126,16 @@ def simulate(
     sensor_noise: dict[str, float] | None = None,
     noise_seeds=None,
     fields: tuple[str, ...] | None = None,
+    time_limit_s: float | None = None,
 ) -> list[Result]:
     """Run the scenario at every point (one case each, in lockstep) and return one Result per case.
 
     ``sensor_noise`` maps State fields to the standard deviation of white noise added to what the
     controller sees (the recorded state stays true); case i draws from a generator seeded by
     ``noise_seeds[i]`` (default: (seed, i)). ``fields`` records only those State fields (with what
-    the metrics and the envelope need), to keep big batches small.
+    the metrics and the envelope need), to keep big batches small. ``time_limit_s`` bounds the run's
+    wall time: a controller that blocks or crawls stops every live case as ``timeout``. A controller
+    that raises, or returns surfaces of the wrong shape, stops them as ``controller-error``.
     """
     duration_s = scenario.duration_s if duration_s is None else float(duration_s)
     check_duration(duration_s)
@@ -156,36 +161,82 @@ def simulate(
         statuses[case] = status
         stops[case] = {"time_s": sample_time_s(k, dt), "reason": reason}
 
-    for k in range(n_steps + 1):
-        for case, reason in _divergences(state, alive):
-            stop(case, k, "diverged", reason)
-        record[k] = state.values[rows]
-        t = sample_time_s(k, dt)
-        command = scenario.command(t)
-        for name in COMMAND_FIELDS:
-            commands[name][k] = getattr(command, name)
-        if k == n_steps or not alive.any():
-            break
-        surfaces = controller.update(t, noise.seen(state) if noise else state, command)
-        for name, value in controller.signals().items():
-            if name not in signals:
-                signals[name] = np.full((n_steps + 1, n_cases), np.nan)
-            signals[name][k] = value
-        surfaces = Surfaces(*surfaces).for_cases(n_cases)
-        finite = np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad) & np.isfinite(surfaces.rudder_rad)
-        for case in np.nonzero(alive & ~finite)[0]:
-            stop(int(case), k, "nonfinite-command", f"controller '{controller.name}' returned a non-finite surface command")
-        # stopped cases are held at zero command; their numbers no longer matter
-        surfaces = Surfaces(*(np.where(alive, s, 0.0) for s in surfaces))
-        quiet = np.errstate(all="ignore") if not alive.all() else contextlib.nullcontext()
-        with quiet:
-            state = backend.step(surfaces)
+    def stop_all(k: int, status: str, reason: str) -> None:
+        for case in np.nonzero(alive)[0]:
+            stop(int(case), k, status, reason)
+
+    name = controller.name or type(controller).__name__
+    k = 0
+    try:
+        with _time_limit(time_limit_s):
+            for k in range(n_steps + 1):
+                for case, reason in _divergences(state, alive):
+                    stop(case, k, "diverged", reason)
+                record[k] = state.values[rows]
+                t = sample_time_s(k, dt)
+                command = scenario.command(t)
+                for field_name in COMMAND_FIELDS:
+                    commands[field_name][k] = getattr(command, field_name)
+                if k == n_steps or not alive.any():
+                    break
+                try:
+                    surfaces = controller.update(t, noise.seen(state) if noise else state, command)
+                    for signal_name, value in controller.signals().items():
+                        if signal_name not in signals:
+                            signals[signal_name] = np.full((n_steps + 1, n_cases), np.nan)
+                        signals[signal_name][k] = value
+                except _Timeout:
+                    raise
+                except Exception as exc:  # a plug-in's failure stops its cases, not the harness
+                    stop_all(k, "controller-error", f"controller '{name}' raised {type(exc).__name__} in update: {exc}")
+                    break
+                try:
+                    surfaces = Surfaces(*surfaces).for_cases(n_cases)
+                except (TypeError, ValueError) as exc:
+                    stop_all(k, "controller-error", f"controller '{name}' returned surfaces that are not three "
+                                                    f"arrays of shape ({n_cases},) ({exc})")
+                    break
+                finite = (np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad)
+                          & np.isfinite(surfaces.rudder_rad))
+                for case in np.nonzero(alive & ~finite)[0]:
+                    stop(int(case), k, "nonfinite-command", f"controller '{name}' returned a non-finite surface command")
+                # stopped cases are held at zero command; their numbers no longer matter
+                surfaces = Surfaces(*(np.where(alive, s, 0.0) for s in surfaces))
+                quiet = np.errstate(all="ignore") if not alive.all() else contextlib.nullcontext()
+                with quiet:
+                    state = backend.step(surfaces)
+    except _Timeout:
+        stop_all(k, "timeout", f"controller '{name}' did not finish within the time limit of {time_limit_s:g} s")
 
     return [
         _case_result(i, record, recorded, commands, signals, last_row[i], statuses[i], stops[i], backend,
                      controller, scenario, points[i], duration_s, seed)
         for i in range(n_cases)
     ]
+
+
+class _Timeout(Exception):
+    pass
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float | None):
+    """Raise _Timeout in this thread after ``seconds`` of wall time (SIGALRM: main thread only; elsewhere,
+    as on Dask's worker threads, no limit is applied)."""
+    if seconds is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expire(signum, frame):
+        raise _Timeout()
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 class _SensorNoise:

@@ -58,16 +58,16 @@ def _record(case: Case, status: str, reason: str | None, metrics: dict) -> dict:
     return row
 
 
-def run_unit(cases: list[Case], levels: bool = False, histories: bool = False):
+def run_unit(cases: list[Case], levels: bool = False, histories: bool = False, time_limit_s: float = 300.0):
     """Run one work unit: (records, histories or None). Exceptions become failed records."""
     try:
-        return _run_unit(cases, levels, histories)
+        return _run_unit(cases, levels, histories, time_limit_s)
     except Exception as exc:  # a controller or backend failure fails this unit's cases, not the sweep
         reason = f"{type(exc).__name__}: {exc}"
         return [_record(c, "failed", reason, {}) for c in cases], None
 
 
-def _run_unit(cases, levels, histories):
+def _run_unit(cases, levels, histories, time_limit_s):
     from controllers import make_controller
     from harness.flight_points import FlightPoint
     from harness.runner import simulate
@@ -96,13 +96,16 @@ def _run_unit(cases, levels, histories):
     scenario = scenario_by_name(first.scenario)
     results = simulate(backend, controller, scenario, points, first.duration_s,
                        sensor_noise=dict(first.sensor_noise) or None, noise_seeds=seeds,
-                       fields=None if histories else ("q_rad_s", "p_rad_s", "r_rad_s"))
+                       fields=None if histories else ("q_rad_s", "p_rad_s", "r_rad_s"),
+                       time_limit_s=time_limit_s * len(cases))
     records, frames = [], []
     for case, result in zip(cases, results):
         metrics = dict(result.metrics)
         if levels and case.scenario == "q-step" and result.status == "ok":
             metrics["short_period_level"] = _level(case, result)
-        records.append(_record(case, result.status, result.stop["reason"] if result.stop else None, metrics))
+        # a plug-in that raises, returns the wrong shape or blocks fails its case (the runner says how)
+        status = "failed" if result.status in ("controller-error", "timeout") else result.status
+        records.append(_record(case, status, result.stop["reason"] if result.stop else None, metrics))
         if histories:
             frame = result.data.copy()
             frame.insert(0, "key", case.key())
@@ -172,7 +175,7 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
             _run_dask(units, spec, scheduler, workers, store_unit)
         elif workers <= 1:
             for unit_key, cases in units:
-                store_unit(unit_key, run_unit(cases, spec.levels, spec.histories))
+                store_unit(unit_key, run_unit(cases, spec.levels, spec.histories, spec.time_limit_s))
         else:
             _run_pool(units, spec, workers, store_unit)
     finally:
@@ -197,7 +200,7 @@ def _run_pool(units, spec: SweepSpec, workers: int, store_unit) -> None:
                 unit = retry.pop(0) if retry else next(units, None)
                 if unit is None:
                     break
-                in_flight[pool.submit(run_unit, unit[1], spec.levels, spec.histories)] = unit
+                in_flight[pool.submit(run_unit, unit[1], spec.levels, spec.histories, spec.time_limit_s)] = unit
             if not in_flight:
                 return
             alone = len(in_flight) == 1
@@ -234,7 +237,7 @@ def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) 
         in_flight = {}
         queue = as_completed()
         for unit_key, cases in itertools.islice(units, 2 * max(workers, 1)):
-            future = client.submit(run_unit, cases, spec.levels, spec.histories, pure=False, retries=1)
+            future = client.submit(run_unit, cases, spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
             in_flight[future.key] = (unit_key, cases)
             queue.add(future)
         for future in queue:
@@ -245,7 +248,7 @@ def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) 
                 store_unit(unit_key, ([_record(c, "failed", f"{WORKER_LOST}: {exc}", {}) for c in cases], None))
             nxt = next(units, None)
             if nxt is not None:
-                new = client.submit(run_unit, nxt[1], spec.levels, spec.histories, pure=False, retries=1)
+                new = client.submit(run_unit, nxt[1], spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
                 in_flight[new.key] = nxt
                 queue.add(new)
     finally:

@@ -1,7 +1,7 @@
 """Sweep specification (TOML): backends x controllers (with parameter grids) x flight points (named or a
 Mach x altitude grid) x scenarios x turbulence x uncertainty samples, expanded lazily into cases.
 
-    [sweep]        name, seed, duration_s, dt_s, backends, scenarios, batch_size
+    [sweep]        name, seed, duration_s, dt_s, backends, scenarios, batch_size, time_limit_s (per case)
     [[controllers]] name, params (fixed), grid (lists: every combination)
     [points]       names, mach, altitude_ft (the grid: every Mach with every altitude)
     [uncertainty]  samples, method (uniform | normal | lhs), derivatives (name = fraction, e.g. Mde = 0.2
@@ -40,7 +40,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 _SECTIONS = {
-    "sweep": {"name", "seed", "duration_s", "dt_s", "backends", "scenarios", "batch_size"},
+    "sweep": {"name", "seed", "duration_s", "dt_s", "backends", "scenarios", "batch_size", "time_limit_s"},
     "controllers": {"name", "params", "grid"},
     "points": {"names", "mach", "altitude_ft"},
     "uncertainty": {"samples", "method", "derivatives", "sensor_noise", "turbulence"},
@@ -96,6 +96,7 @@ class SweepSpec:
     histories: bool
     levels: bool
     text: str
+    time_limit_s: float = 300.0  # per case: a unit of N cases may take N times this
 
     @property
     def n_cases(self) -> int:
@@ -224,11 +225,18 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
         backends=tuple(backends), scenarios=tuple(scenarios), batch_size=batch_size, controllers=controllers,
         points=points, samples=samples, method=method, derivatives=tuple(sorted(derivatives.items())),
         sensor_noise=tuple(sorted(noise.items())), turbulence=tuple(turbulence),
-        histories=bool(output.get("histories", False)), levels=bool(output.get("levels", False)), text=text)
+        histories=bool(output.get("histories", False)), levels=bool(output.get("levels", False)), text=text,
+        time_limit_s=_time_limit(sweep.get("time_limit_s", 300.0)))
+
+
+def _time_limit(value) -> float:
+    if not (isinstance(value, (int, float)) and value > 0):
+        _refuse(f"sweep.time_limit_s = {value!r} is not accepted; give seconds above 0.")
+    return float(value)
 
 
 def _controllers(entries) -> tuple:
-    from controllers import BUILTIN_CONTROLLERS
+    from controllers.loading import resolve_controller
 
     if not isinstance(entries, list) or not entries:
         _refuse("[[controllers]] is empty: the sweep would have no case.")
@@ -236,8 +244,9 @@ def _controllers(entries) -> tuple:
     for entry in entries:
         _check_keys(entry, "controllers", _SECTIONS["controllers"])
         name = entry.get("name")
-        if name not in BUILTIN_CONTROLLERS:
-            _refuse(f"Unknown controller '{name}' in [[controllers]]; known: {', '.join(BUILTIN_CONTROLLERS)}.")
+        if not isinstance(name, str):
+            _refuse("Every [[controllers]] entry needs a name.")
+        controller_class = resolve_controller(name)  # built-in, installed plug-in, module:Class or file.py:Class
         fixed = dict(entry.get("params", {}))
         grid = entry.get("grid", {})
         names = sorted(grid)
@@ -245,7 +254,7 @@ def _controllers(entries) -> tuple:
             _list(grid[key], f"controllers.grid.{key}", kind=object)
         for combination in itertools.product(*(grid[k] if isinstance(grid[k], list) else [grid[k]] for k in names)):
             params = {**fixed, **dict(zip(names, combination))}
-            BUILTIN_CONTROLLERS[name](**params)  # refuse bad parameters now, with the controller's words
+            controller_class(**params)  # refuse bad parameters now, with the controller's words
             expanded.append((name, tuple(sorted(params.items()))))
     return tuple(expanded)
 
