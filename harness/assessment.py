@@ -39,11 +39,11 @@ CATEGORY_C_POINTS = ("approach", "FC1", "FC2")
 DISAGREEMENT = {"rise_time_s": 0.1, "settling_time_5pct_s": 0.2, "overshoot_pct": 1.0, "steady_state_error_pct": 1.0}
 
 
-def _category(point_name: str) -> str:
+def flight_phase_category(point_name: str) -> str:
     return "C" if point_name in CATEGORY_C_POINTS else "B"
 
 
-def _n_alpha(point) -> float:
+def n_alpha_at(point) -> float:
     ref = reference_condition(point)
     zw = default_schedule().lookup_named(point.mach, point.altitude_ft)["Zw"]
     return criteria.n_alpha_g_rad(zw, ref.u_fps, float(gravity_fps2(point.altitude_ft)))
@@ -79,21 +79,24 @@ def grade(names, runs: CampaignRuns) -> pd.DataFrame:
 
 
 def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:
-    """LOES fit of a pitch-rate step and its MIL-F-8785C short-period level (damping and CAP)."""
+    """The LOES grade of a q-step series (nothing for other scenarios or under turbulence)."""
     if series.scenario != "q-step" or series.turbulence:
         return {}
-    t = data["time_s"][inside].to_numpy()
-    y = (data[signal][inside].to_numpy() - data[signal][inside].iloc[0]) / amplitude
-    if not np.all(np.isfinite(y)) or len(t) < 100:
+    return equivalent_system_grade(data["time_s"][inside].to_numpy(), data[signal][inside].to_numpy(), amplitude,
+                                   point, point_name)
+
+
+def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, point_name: str) -> dict:
+    """LOES fit of a pitch-rate step (from its start) and its MIL-F-8785C short-period level."""
+    y = (q_rad_s - q_rad_s[0]) / amplitude_rad_s
+    if not np.all(np.isfinite(y)) or len(time_s) < 100:
         return {}
-    fit = criteria.fit_equivalent_system(t, y)
-    n_alpha = _n_alpha(point)
-    category = _category(point_name)
-    level = max(criteria.short_period_damping_level(fit.zeta, category),
-                criteria.cap_level(fit.cap(n_alpha), fit.omega_rad_s, n_alpha, category))
+    fit = criteria.fit_equivalent_system(time_s, y)
+    n_alpha = n_alpha_at(point)
+    category = flight_phase_category(point_name)
     return {"loes_zeta": fit.zeta, "loes_omega_rad_s": fit.omega_rad_s, "loes_delay_s": fit.delay_s,
             "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error, "category": category,
-            "short_period_level": level}
+            "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category)}
 
 
 # -- figures -------------------------------------------------------------------------------------------
@@ -195,16 +198,14 @@ def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
         point = point_by_name(name)
         longitudinal, lateral = linearise(point)
         lon, lat = longitudinal_modes(longitudinal), lateral_modes(lateral)
-        category = _category(name)
+        category = flight_phase_category(name)
         sp = lon["short_period"]
-        n_alpha = _n_alpha(point)
+        n_alpha = n_alpha_at(point)
         rows.append({
             "point": name, "category": category,
             "short_period_zeta": sp["zeta"], "short_period_omega_rad_s": sp["omega_rad_s"],
             "cap_1_s2": sp["omega_rad_s"] ** 2 / n_alpha,
-            "short_period_level": max(criteria.short_period_damping_level(sp["zeta"], category),
-                                      criteria.cap_level(sp["omega_rad_s"] ** 2 / n_alpha, sp["omega_rad_s"],
-                                                         n_alpha, category)),
+            "short_period_level": criteria.short_period_level(sp["zeta"], sp["omega_rad_s"], n_alpha, category),
             "phugoid_level": criteria.phugoid_level(lon["phugoid"]["zeta"], lon["phugoid"]["omega_rad_s"]),
             "dutch_roll_level": criteria.dutch_roll_level(lat["dutch_roll"]["zeta"], lat["dutch_roll"]["omega_rad_s"],
                                                           category),

@@ -322,12 +322,9 @@ def cmd_zero_dynamics(args) -> int:
 
 
 def _progress(done: int, total: int, label: str) -> None:
-    width = 30
-    filled = int(width * done / total)
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} series  {label[:40]:<40}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
+    from harness.progress import show
+
+    show(done, total, f"series  {label[:40]:<40}")
 
 
 def cmd_assess(args) -> int:

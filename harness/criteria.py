@@ -111,6 +111,12 @@ def cap_level(cap_1_s2: float, omega_sp_rad_s: float, n_alpha_g_rad: float, cate
                    cap_1_s2 >= 0.096])
 
 
+def short_period_level(zeta: float, omega_rad_s: float, n_alpha: float, category: str) -> int:
+    """The worse of the damping level (Table IV) and the CAP level (Figures 1-3)."""
+    cap = omega_rad_s**2 / n_alpha
+    return max(short_period_damping_level(zeta, category), cap_level(cap, omega_rad_s, n_alpha, category))
+
+
 def phugoid_level(zeta: float, omega_rad_s: float) -> int:
     """MIL-F-8785C 3.2.1.2: zeta >= 0.04 (Level 1), >= 0 (2), time to double >= 55 s (3)."""
     if zeta >= 0.04:

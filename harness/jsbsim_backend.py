@@ -31,6 +31,7 @@ from harness.jsbsim_model import (
 )
 from harness.native import DEFAULT_DT_S, check_step
 from harness.state import State, sample_time_s
+from harness.turbulence import MODERATE_U20_FPS
 
 # JSBSim properties read every step, in this order
 _READ = (
@@ -45,7 +46,7 @@ _READ = (
 # JSBSim's own turbulence (FGWinds): Tustin-discretised Dryden, MIL-F-8785C severity 4 (probability of
 # exceedance 1e-3, moderate), 30 kt at 20 ft; seeded through atmosphere/randomseed
 JSBSIM_TURBULENCE = {"atmosphere/turb-type": 4.0, "atmosphere/turbulence/milspec/severity": 4.0,
-                     "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": 30.0 * 1852.0 / 3600.0 / 0.3048}
+                     "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": MODERATE_U20_FPS}
 
 
 def _quiet_jsbsim():

@@ -14,7 +14,6 @@ import hashlib
 import itertools
 import math
 import multiprocessing
-import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -27,6 +26,7 @@ import pandas as pd
 
 from harness.aircraft_data import TABLE_QUANTITIES
 from harness.metrics import METRIC_KEYS
+from harness.progress import show
 from harness.sweep_spec import Case, SweepSpec
 from harness.sweep_store import ResultStore
 
@@ -113,9 +113,8 @@ def _run_unit(cases, levels, histories, time_limit_s):
     return records, (pd.concat(frames, ignore_index=True) if frames else None)
 
 
-def _level(case: Case, result) -> int:
-    from harness import criteria
-    from harness.assessment import _category, _n_alpha
+def _level(case: Case, result) -> int | None:
+    from harness.assessment import equivalent_system_grade
     from harness.flight_points import FlightPoint
     from harness.scenarios import scenario_by_name
 
@@ -123,12 +122,10 @@ def _level(case: Case, result) -> int:
     start, end = scenario.metric_window_s(case.duration_s)
     d = result.data
     inside = (d["time_s"] >= start) & (d["time_s"] <= end)
-    y = (d["q_rad_s"][inside] - d["q_rad_s"][inside].iloc[0]) / scenario.amplitude_rad()
-    fit = criteria.fit_equivalent_system(d["time_s"][inside].to_numpy(), y.to_numpy())
-    point = FlightPoint(case.mach, case.altitude_ft, case.point)
-    n_alpha, category = _n_alpha(point), _category(case.point)
-    return max(criteria.short_period_damping_level(fit.zeta, category),
-               criteria.cap_level(fit.cap(n_alpha), fit.omega_rad_s, n_alpha, category))
+    grade = equivalent_system_grade(d["time_s"][inside].to_numpy(), d["q_rad_s"][inside].to_numpy(),
+                                    scenario.amplitude_rad(), FlightPoint(case.mach, case.altitude_ft, case.point),
+                                    case.point)
+    return grade.get("short_period_level")
 
 
 class Progress:
@@ -146,15 +143,7 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         rate = (self.done - self.started_with) / elapsed if elapsed > 0 else 0.0
         left = (self.total - self.done) / rate if rate > 0 else math.inf
-        width = 30
-        filled = int(width * self.done / max(self.total, 1))
-        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} cases, "
-                         f"{self.failed} failed, {rate:.1f} cases/s, {left:.0f} s left   ")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if not self.quiet:
-            sys.stderr.write("\n")
+        show(self.done, self.total, f"cases, {self.failed} failed, {rate:.1f} cases/s, {left:.0f} s left   ")
 
 
 def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | None = None, quiet: bool = False,
@@ -170,16 +159,13 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
         store.write(unit_key, records, histories)
         progress.update(records)
 
-    try:
-        if scheduler is not None:
-            _run_dask(units, spec, scheduler, workers, store_unit)
-        elif workers <= 1:
-            for unit_key, cases in units:
-                store_unit(unit_key, run_unit(cases, spec.levels, spec.histories, spec.time_limit_s))
-        else:
-            _run_pool(units, spec, workers, store_unit)
-    finally:
-        progress.close()
+    if scheduler is not None:
+        _run_dask(units, spec, scheduler, workers, store_unit)
+    elif workers <= 1:
+        for unit_key, cases in units:
+            store_unit(unit_key, run_unit(cases, spec.levels, spec.histories, spec.time_limit_s))
+    else:
+        _run_pool(units, spec, workers, store_unit)
     return store.results()
 
 

@@ -1,0 +1,16 @@
+"""One progress bar on stderr, shared by the assessment and the sweeps."""
+
+from __future__ import annotations
+
+import sys
+
+WIDTH = 30
+
+
+def show(done: int, total: int, text: str) -> None:
+    """Redraw the bar: done of total, then the text; a new line once done reaches total."""
+    filled = int(WIDTH * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (WIDTH - filled)}] {done}/{total} {text}")
+    if done >= total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
