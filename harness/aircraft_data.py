@@ -206,8 +206,27 @@ def read_actuators(directory: Path | None = None) -> pd.DataFrame:
     return frame.set_index(["surface", "variant"])
 
 
+PRINTED_MODE_COLUMNS = ("short_period_zeta", "short_period_omega_rad_s", "phugoid_zeta", "phugoid_omega_rad_s",
+                        "dutch_roll_zeta", "dutch_roll_omega_rad_s", "roll_inverse_time_constant_1_s",
+                        "spiral_inverse_time_constant_1_s")
+
+
+def read_printed_modes(directory: Path | None = None) -> pd.DataFrame:
+    """CR-2144's own printed bare-airframe modes (Tables IX-5, IX-9), indexed by condition; NaN where the
+    value is not at hand (aircraft/b747/cr2144_modes.csv)."""
+    path = (aircraft_dir() if directory is None else directory) / "cr2144_modes.csv"
+    try:
+        frame = pd.read_csv(path, comment="#", index_col="condition")
+    except (OSError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise HarnessError(f"Cannot read aircraft data file {path}: {exc}.") from None
+    missing = [c for c in PRINTED_MODE_COLUMNS if c not in frame.columns]
+    if missing:
+        raise HarnessError(f"Aircraft data file {path} has no column '{missing[0]}'.")
+    return frame[list(PRINTED_MODE_COLUMNS)].astype(float)
+
+
 def read_rudder_limit_schedule(directory: Path | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The (placeholder) rudder limit schedule: calibrated airspeed (kt) and limit (rad)."""
+    """The (secondary-sourced) rudder limit schedule: calibrated airspeed (kt) and limit (rad)."""
     path = (aircraft_dir() if directory is None else directory) / "rudder_limit_schedule.csv"
     table = read_table(path, ("vc_kts", "rudder_limit_deg"))
     return table["vc_kts"].to_numpy(), table["rudder_limit_deg"].to_numpy() * RAD_PER_DEG

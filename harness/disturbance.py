@@ -12,7 +12,7 @@ import numpy as np
 
 from harness.aircraft_data import default_schedule
 from harness.atmosphere import gravity_fps2
-from harness.equations import ReferenceArrays, state_rates
+from harness.equations import DEFAULT_EQUATIONS, ReferenceArrays, state_rates
 from harness.flight_points import FlightPoint, reference_condition
 from harness.runner import Result
 from harness.state import STATE_FIELDS, State
@@ -33,7 +33,7 @@ def plant_pitch_acceleration(result: Result) -> np.ndarray:
     x = data[list(_PLANT_STATE)].to_numpy().T
     surfaces = tuple(data[f"{s}_rad"].to_numpy() for s in ("elevator", "aileron", "rudder"))
     coefficients = default_schedule().lookup(data["mach"].to_numpy(), data["altitude_ft"].to_numpy())
-    equations = meta["backend"].get("equations", "thesis")
+    equations = meta["backend"].get("equations", DEFAULT_EQUATIONS)
     rates = state_rates(x, coefficients, surfaces, arrays, gravity_fps2(data["altitude_ft"].to_numpy()), equations)[0]
     return rates[4]
 

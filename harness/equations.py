@@ -11,12 +11,15 @@ beta = atan2(V, sqrt(U^2 + W^2)), which linearises to the thesis's v / V_TO.
 
 Two variants of gravity and Euler kinematics:
 
-- ``thesis`` (default), as printed in (6.21)-(6.22): gravity -g(theta - theta0) cos(theta0) in u-dot,
-  -g(theta - theta0) sin(theta0) in w-dot, g phi cos(theta0) + g psi sin(theta0) in v-dot;
-  theta-dot = q, phi-dot = p + r tan(theta0), psi-dot = r / cos(theta0).
-- ``full``: gravity resolved exactly, -g sin(theta) + g sin(theta0), g cos(theta) sin(phi),
+- ``full`` (default): gravity resolved exactly, -g sin(theta) + g sin(theta0), g cos(theta) sin(phi),
   g cos(theta) cos(phi) - g cos(theta0) (the nominal forces of (6.19) balance trim gravity), and
-  the full Euler kinematics.
+  the full Euler kinematics. Linearised, it gives CR-2144's printed modes (Tables IX-5, IX-9), and it is
+  what the JSBSim twin computes.
+- ``thesis``, exactly as printed in (6.21)-(6.22): gravity -g(theta - theta0) cos(theta0) in u-dot,
+  -g(theta - theta0) sin(theta0) in w-dot, g phi cos(theta0) + g psi sin(theta0) in v-dot;
+  theta-dot = q, phi-dot = p + r tan(theta0), psi-dot = r / cos(theta0). The psi term couples the
+  heading into the side force: the spiral and the Dutch roll move away from CR-2144's (the heading
+  root itself stays at zero).
 
 Both keep the nonlinear velocity coupling (r v - q w, q u - p v, p w - r u) and the inertia coupling
 of the moment equations, and both integrate altitude exactly:
@@ -32,6 +35,8 @@ import numpy as np
 from harness.aircraft_data import TABLE_QUANTITIES
 
 EQUATION_VARIANTS = ("thesis", "full")
+# the default everywhere: it reproduces CR-2144's printed modes and is what the JSBSim twin computes
+DEFAULT_EQUATIONS = "full"
 STATE_NAMES = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "altitude")
 N_STATES = len(STATE_NAMES)
 _ROW = {name: i for i, name in enumerate(TABLE_QUANTITIES)}
@@ -135,6 +140,6 @@ def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, v
     altitude_dot = big_u * sin_theta - (v * sin_phi + big_w * cos_phi) * cos_theta
     rates = np.array([u_dot, v_dot, w_dot, p_dot, q_dot, r_dot, phi_dot, theta_dot, psi_dot, altitude_dot])
     # load factor along -z: minus the aerodynamic specific force (nominal -g cos(theta0) plus the
-    # perturbation), over g; 1 at trim
+    # perturbation), over g; cos(theta0) in level trim
     z_specific_force = w_dot - big_u * q + p * v - gz - g * cos0
     return rates, w_dot, -z_specific_force / g

@@ -16,7 +16,7 @@ import numpy as np
 
 from harness.aircraft_data import ScheduleTable, default_schedule
 from harness.atmosphere import gravity_fps2
-from harness.equations import N_STATES, ReferenceArrays, state_rates
+from harness.equations import DEFAULT_EQUATIONS, N_STATES, ReferenceArrays, state_rates
 from harness.flight_points import FlightPoint, reference_condition
 
 LONGITUDINAL_STATES = ("u_fps", "w_fps", "q_rad_s", "theta_rad")
@@ -73,7 +73,7 @@ def _jacobians(point: FlightPoint, equations: str, schedule: ScheduleTable) -> t
     return a, b
 
 
-def linearise(point: FlightPoint, equations: str = "thesis",
+def linearise(point: FlightPoint, equations: str = DEFAULT_EQUATIONS,
               schedule: ScheduleTable | None = None) -> tuple[LinearModel, LinearModel]:
     """Longitudinal and lateral linear models of the plant at the point's trim."""
     schedule = default_schedule() if schedule is None else schedule
@@ -101,8 +101,8 @@ def lateral_modes(model: LinearModel) -> dict[str, dict[str, float]]:
     """Dutch roll (the oscillatory pair), roll (the fastest real root) and spiral.
 
     The heading root is set aside first: the real root whose eigenvector is most nearly pure psi
-    (zero in the full equations; with the thesis's g psi sin(theta0) term in v-dot it moves off
-    zero). The spiral is the remaining real root.
+    (zero in both variants: nothing depends on psi but the thesis's g psi sin(theta0) side force,
+    which moves the spiral and the Dutch roll instead). The spiral is the remaining real root.
     """
     values, vectors = np.linalg.eig(model.a)
     complex_idx = [i for i in range(len(values)) if abs(values[i].imag) > 1e-9]

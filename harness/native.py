@@ -17,7 +17,7 @@ from harness.actuators import ACTUATOR_MODELS, ActuatorBank, Surfaces, actuator_
 from harness.aircraft_data import ScheduleTable, default_schedule
 from harness.backend import BackendBase
 from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
-from harness.equations import EQUATION_VARIANTS, N_STATES, ReferenceArrays, state_rates
+from harness.equations import DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, ReferenceArrays, state_rates
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, reference_conditions
 from harness.state import State, sample_time_s
@@ -44,7 +44,7 @@ class NativeBackend(BackendBase):
     def __init__(
         self,
         dt_s: float = DEFAULT_DT_S,
-        equations: str = "thesis",
+        equations: str = DEFAULT_EQUATIONS,
         rudder_variant: str = "thesis",
         schedule: ScheduleTable | None = None,
         actuators: str = "thesis",

@@ -101,7 +101,7 @@ def check_script(script: Path, root: Path | None = None, out_dir: Path | None = 
     commands = Surfaces(*(d[f"{s}_cmd_rad"].to_numpy()[1:] for s in ("elevator", "aileron", "rudder")))
     replay = ReplayController(d["time_s"].to_numpy()[:-1], commands)
     duration_s = float(round(d["time_s"].iloc[-1], 9))
-    native = simulate(NativeBackend(dt_s=dt, equations="full"), replay, scenario_by_name("trim-hold"), [point],
+    native = simulate(NativeBackend(dt_s=dt), replay, scenario_by_name("trim-hold"), [point],
                       duration_s)[0]
     case = {"point": point.label, "scenario": Path(script).name, "controller": "replay",
             **compare_results(native, scripted)}

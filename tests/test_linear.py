@@ -82,3 +82,72 @@ def test_numerical_linearisation_predicts_the_nonlinear_response():
     q_linear = response.outputs[2]
     peak = np.max(np.abs(data["q_rad_s"]))
     assert np.max(np.abs(q_linear - data["q_rad_s"].to_numpy())) < 0.02 * peak
+
+
+# The issue's tolerances on CR-2144's printed modes, relative (the spiral: 15 % or 0.002 1/s absolute)
+_PRINTED_TOLERANCE = {"short_period_zeta": 0.02, "short_period_omega_rad_s": 0.02, "phugoid_zeta": 0.03,
+                      "phugoid_omega_rad_s": 0.03, "dutch_roll_zeta": 0.05, "dutch_roll_omega_rad_s": 0.03,
+                      "roll_inverse_time_constant_1_s": 0.05}
+
+
+def _our_modes(condition: str, equations: str | None = None) -> dict[str, float]:
+    lon, lat = linearise(point_by_name(condition)) if equations is None else linearise(point_by_name(condition),
+                                                                                        equations)
+    longitudinal, lateral = longitudinal_modes(lon), lateral_modes(lat)
+    return {"short_period_zeta": longitudinal["short_period"]["zeta"],
+            "short_period_omega_rad_s": longitudinal["short_period"]["omega_rad_s"],
+            "phugoid_zeta": longitudinal["phugoid"]["zeta"],
+            "phugoid_omega_rad_s": longitudinal["phugoid"]["omega_rad_s"],
+            "dutch_roll_zeta": lateral["dutch_roll"]["zeta"],
+            "dutch_roll_omega_rad_s": lateral["dutch_roll"]["omega_rad_s"],
+            "roll_inverse_time_constant_1_s": -lateral["roll"]["eigenvalue_1_s"],
+            # CR-2144 prints 1/T, positive for a stable spiral
+            "spiral_inverse_time_constant_1_s": -lateral["spiral"]["eigenvalue_1_s"]}
+
+
+def _printed():
+    from harness.aircraft_data import read_printed_modes
+
+    table = read_printed_modes()
+    return [(c, q, v) for c, row in table.iterrows() for q, v in row.items() if not np.isnan(v)]
+
+
+@pytest.mark.parametrize(("condition", "quantity", "printed"), _printed())
+def test_default_equations_give_cr2144s_printed_modes(condition, quantity, printed):
+    ours = _our_modes(condition)[quantity]
+    if quantity.startswith("spiral"):
+        assert abs(ours - printed) <= max(0.15 * abs(printed), 0.002)
+    else:
+        assert ours == pytest.approx(printed, rel=_PRINTED_TOLERANCE[quantity])
+
+
+def test_thesis_equations_move_the_lateral_modes_off_cr2144():
+    """The g psi sin(theta0) side force and the small-angle kinematics of (6.22) as printed: the issue's
+    measurements (FC1 Dutch roll damping +9 %, FC5 spiral root 0.0033 against CR-2144's 0.00903)."""
+    assert _our_modes("FC1", "thesis")["dutch_roll_zeta"] == pytest.approx(0.0878 * 1.09, rel=0.01)
+    assert _our_modes("FC5", "thesis")["spiral_inverse_time_constant_1_s"] == pytest.approx(0.00328, rel=0.02)
+
+
+@pytest.mark.parametrize("condition", [f"FC{i}" for i in range(1, 11)])
+def test_default_lateral_model_is_the_textbook_small_perturbation_model(condition):
+    """At every CR-2144 condition the linearised default plant equals the body-axis small-perturbation
+    lateral model written straight from Tables IX-3 and IX-8 (v-dot = Ybeta v / V + W0 p - U0 r +
+    g cos(theta0) phi, primed moments, phi-dot = p + tan(theta0) r): the model CR-2144's factors come from."""
+    from harness.aircraft_data import load_conditions
+    from harness.atmosphere import gravity_fps2, isa
+
+    row = load_conditions().loc[condition]
+    tas = row["mach"] * float(isa(row["altitude_ft"]).speed_of_sound_fps)
+    theta0 = row["alpha_trim_rad"]
+    u0, w0, g = tas * np.cos(theta0), tas * np.sin(theta0), float(gravity_fps2(row["altitude_ft"]))
+    a = np.array([
+        [row["Ybeta"] / tas, w0, -u0, g * np.cos(theta0)],
+        [row["Lbeta_p"] / tas, row["Lp_p"], row["Lr_p"], 0.0],
+        [row["Nbeta_p"] / tas, row["Np_p"], row["Nr_p"], 0.0],
+        [0.0, 1.0, np.tan(theta0), 0.0],
+    ])
+    textbook = np.sort_complex(np.linalg.eigvals(a))
+    lateral = linearise(point_by_name(condition))[1]
+    ours = np.linalg.eigvals(lateral.a)
+    ours = np.sort_complex(np.delete(ours, np.argmin(np.abs(ours))))  # the heading root at zero
+    assert np.allclose(ours, textbook, rtol=1e-5, atol=1e-7)
