@@ -1,12 +1,16 @@
 """Handling-quality criteria, each a plain function with its source.
 
 - Time-domain limits of the thesis's Table 7.2 (MIL-STD-1797A, Class III, Category B, as the thesis
-  converted them) and the civil requirements of its section 7.5.
+  converted them), on the response against its own steady state as the table defines them; the
+  steady-state error against the demand (9.5, 9.6.1) on its own; the civil requirements of section 7.5
+  against the demand. Every criterion of a verdict must be evaluated and met: a metric that does not
+  exist because the response failed (no rise, no steady state) fails its criterion, with the reason.
 - MIL-F-8785C (5 Nov 1980), Class III: short-period damping (Table IV), CAP with omega_sp and n/alpha
   (Figures 1-3), phugoid (3.2.1.2), roll-mode time constant (Table VII), spiral (Table VIII), Dutch roll
   (Table VI). Numbers from ../shared/notes/handling-qualities.md, read from the standard. The thesis's
-  Table 5.1 prints Level-3 short-period damping minima of 0.1 / 0.1 / 0.25 (Cat A / B / C); the standard
-  says 0.15 for all three, and the standard is what is implemented.
+  Table 5.1 prints short-period damping minima that differ from the standard (Category C 0.5 / 0.35 / 0.25
+  for Levels 1 / 2 / 3 where the standard has 0.35 / 0.25 / 0.15; Level 3 of A and B 0.1 for 0.15): the
+  standard is what is graded, and the thesis's table is kept to list the grades it would change.
 - A low-order equivalent system q/q_c = K (s + 1/T_theta2) e^(-tau s) / (s^2 + 2 zeta omega s + omega^2)
   fitted to a simulated pitch-rate step (time-domain least squares).
 - Gibson's dropback parameters from the attitude response to a pitch-rate pulse. No numeric boundary is
@@ -24,20 +28,24 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from harness.metrics import settling_time
+from harness.metrics import SETTLED_BAND, settling_time
 
 CATEGORIES = ("A", "B", "C")
 WORSE_THAN_LEVEL_3 = 4
 
-# thesis Table 7.2: upper limits of the pitch-rate step response
+# thesis Table 7.2: upper limits of the pitch-rate step response, each defined against the response's
+# steady-state value ("the time first arrive half of steady state value", "the discrepancy between peak
+# and steady state value", "settled in the +-5 % error"): the metrics of harness.metrics.STEADY_STATE_KEYS
 TABLE_7_2_LIMITS = {
-    "delay_time_s": 2.6,
-    "rise_time_s": 5.0,
-    "peak_time_s": 5.3,
-    "settling_time_5pct_s": 16.7,
-    "overshoot_pct": 37.0,
+    "delay_time_ss_s": 2.6,
+    "rise_time_ss_s": 5.0,
+    "peak_time_ss_s": 5.3,
+    "settling_time_5pct_ss_s": 16.7,
+    "overshoot_ss_pct": 37.0,
 }
-# thesis section 7.5, civil requirements (derived from its reference [17])
+# thesis 9.5 and 9.6.1 judge the steady-state error against the demand on its own: "confined within only 2 %"
+STEADY_STATE_ERROR_LIMIT_PCT = 2.0
+# thesis section 7.5, civil requirements (derived from its reference [17]), against the demand
 CIVIL_RISE_TIME_S = 5.0
 CIVIL_SETTLING_TIME_S = 20.0  # within 1 % of the demand
 CIVIL_OVERSHOOT_PCT = {"above_305_m": 5.0, "below_305_m": 30.0}
@@ -45,35 +53,84 @@ CIVIL_CONTROL_ACTIVITY_PCT = 33.0  # mean elevator rate, % of the maximum, moder
 CIVIL_ALTITUDE_SPLIT_FT = 305.0 / 0.3048
 
 
-def table_7_2(metrics: dict) -> dict[str, bool | None]:
-    """Each Table 7.2 item passed (True), failed (False), or not applicable (None: metric undefined).
+@dataclass(frozen=True)
+class Verdict:
+    """A set of criteria, each met (True) or not (False), and why the ones not met failed."""
 
-    A missing peak time means the response never exceeded the demand: that passes the peak-time limit.
+    items: dict[str, bool]
+    reasons: tuple[str, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(self.items.values())
+
+    @property
+    def reason(self) -> str:
+        return "; ".join(self.reasons)
+
+
+def table_7_2(metrics: dict) -> Verdict:
+    """Thesis Table 7.2 on the steady-state-relative metrics: every item must be evaluated and met.
+
+    Without a steady state in the window (``settled`` false) every item fails. With one, an item whose
+    metric does not exist fails (no crossing of 50 % or 90 % of the steady state, never inside its 5 %
+    band), except the peak time of a response without a distinct peak (within 5 % of its steady state,
+    harness.metrics): it has no peak to arrive late, and meets the limit.
     """
-    verdict: dict[str, bool | None] = {}
+    if not metrics.get("settled"):
+        return Verdict(dict.fromkeys(TABLE_7_2_LIMITS, False), ("no steady state in the window",))
+    items, reasons = {}, []
     for key, limit in TABLE_7_2_LIMITS.items():
         value = metrics.get(key)
         if value is None:
-            verdict[key] = True if key == "peak_time_s" and metrics.get("overshoot_pct") == 0.0 else None
+            overshoot = metrics.get("overshoot_ss_pct")
+            items[key] = key == "peak_time_ss_s" and overshoot is not None and overshoot <= 100.0 * SETTLED_BAND
+            if not items[key]:
+                reasons.append(f"{key} undefined")
         else:
-            verdict[key] = value <= limit
-    return verdict
+            items[key] = value <= limit
+            if not items[key]:
+                reasons.append(f"{key} {value:.3g} > {limit:g}")
+    return Verdict(items, tuple(reasons))
+
+
+def steady_state_error(metrics: dict) -> Verdict:
+    """|steady-state error| against the demand within STEADY_STATE_ERROR_LIMIT_PCT (thesis 9.5, 9.6.1), in a
+    window where the response has a steady state."""
+    error = metrics.get("steady_state_error_pct")
+    if not metrics.get("settled") or error is None:
+        return Verdict({"steady_state_error": False}, ("no steady state in the window",))
+    ok = abs(error) <= STEADY_STATE_ERROR_LIMIT_PCT
+    return Verdict({"steady_state_error": ok},
+                   () if ok else (f"|steady-state error| {abs(error):.3g} % > {STEADY_STATE_ERROR_LIMIT_PCT:g} %",))
 
 
 def civil_requirements(time_s, response, command_amplitude, altitude_ft: float, rise_time_s, overshoot_pct,
-                       control_activity_pct=None) -> dict[str, bool | None]:
-    """Section 7.5: rise < 5 s, settling (1 %) < 20 s, overshoot < 5 % above 305 m (30 % below),
-    control activity < 33 % of the maximum rate (graded only when measured under moderate turbulence)."""
+                       control_activity_pct=None) -> Verdict:
+    """Section 7.5, against the demand: rise < 5 s, settling (1 %) < 20 s, overshoot < 5 % above 305 m
+    (30 % below), and control activity < 33 % of the maximum rate (an item only when measured under
+    moderate turbulence). A response that never rises to 90 % of the demand or never settles fails."""
     y = (np.asarray(response) - response[0]) / command_amplitude
     t = np.asarray(time_s) - time_s[0]
     settle = settling_time(t, y, 0.01)
     overshoot_limit = CIVIL_OVERSHOOT_PCT["above_305_m" if altitude_ft > CIVIL_ALTITUDE_SPLIT_FT else "below_305_m"]
-    return {
-        "rise_time": None if rise_time_s is None else rise_time_s < CIVIL_RISE_TIME_S,
+    items = {
+        "rise_time": rise_time_s is not None and rise_time_s < CIVIL_RISE_TIME_S,
         "settling_time_1pct": settle is not None and settle < CIVIL_SETTLING_TIME_S,
-        "overshoot": None if overshoot_pct is None else overshoot_pct < overshoot_limit,
-        "control_activity": None if control_activity_pct is None else control_activity_pct < CIVIL_CONTROL_ACTIVITY_PCT,
+        "overshoot": overshoot_pct is not None and overshoot_pct < overshoot_limit,
     }
+    reasons = []
+    if not items["rise_time"]:
+        reasons.append("never rises to 90 % of the demand" if rise_time_s is None else f"rise {rise_time_s:.3g} s")
+    if not items["settling_time_1pct"]:
+        reasons.append("never settles within 1 % of the demand" if settle is None else f"1 % settling {settle:.3g} s")
+    if not items["overshoot"]:
+        reasons.append(f"overshoot {overshoot_pct:.3g} % >= {overshoot_limit:g} %")
+    if control_activity_pct is not None:
+        items["control_activity"] = control_activity_pct < CIVIL_CONTROL_ACTIVITY_PCT
+        if not items["control_activity"]:
+            reasons.append(f"mean elevator rate {control_activity_pct:.3g} % of the maximum")
+    return Verdict(items, tuple(reasons))
 
 
 def _check_category(category: str) -> None:
@@ -89,12 +146,21 @@ def _level(checks: list[bool]) -> int:
     return WORSE_THAN_LEVEL_3
 
 
-def short_period_damping_level(zeta: float, category: str) -> int:
-    """MIL-F-8785C Table IV, Class III."""
+# Short-period damping, Class III: (Level 1 min, max), (Level 2 min, max), Level 3 min, by category.
+# MIL-F-8785C Table IV (the standard, what is graded), and the thesis's Table 5.1 as printed.
+SHORT_PERIOD_DAMPING = {
+    "MIL-F-8785C": {"A": ((0.35, 1.30), (0.25, 2.00), 0.15), "B": ((0.30, 2.00), (0.20, 2.00), 0.15),
+                    "C": ((0.35, 1.30), (0.25, 2.00), 0.15)},
+    "thesis-table-5.1": {"A": ((0.35, 1.30), (0.25, 2.00), 0.10), "B": ((0.30, 2.00), (0.20, 2.00), 0.10),
+                         "C": ((0.50, 1.30), (0.35, 2.00), 0.25)},
+}
+
+
+def short_period_damping_level(zeta: float, category: str, table: str = "MIL-F-8785C") -> int:
+    """MIL-F-8785C Table IV, Class III (``table="thesis-table-5.1"``: the thesis's printed minima)."""
     _check_category(category)
-    low1, high1 = (0.30, 2.00) if category == "B" else (0.35, 1.30)
-    return _level([low1 <= zeta <= high1, 0.25 <= zeta <= 2.00 if category != "B" else 0.20 <= zeta <= 2.00,
-                   zeta >= 0.15])
+    (low1, high1), (low2, high2), low3 = SHORT_PERIOD_DAMPING[table][category]
+    return _level([low1 <= zeta <= high1, low2 <= zeta <= high2, zeta >= low3])
 
 
 def cap_level(cap_1_s2: float, omega_sp_rad_s: float, n_alpha_g_rad: float, category: str) -> int:
@@ -111,10 +177,11 @@ def cap_level(cap_1_s2: float, omega_sp_rad_s: float, n_alpha_g_rad: float, cate
                    cap_1_s2 >= 0.096])
 
 
-def short_period_level(zeta: float, omega_rad_s: float, n_alpha: float, category: str) -> int:
+def short_period_level(zeta: float, omega_rad_s: float, n_alpha: float, category: str,
+                       damping_table: str = "MIL-F-8785C") -> int:
     """The worse of the damping level (Table IV) and the CAP level (Figures 1-3)."""
     cap = omega_rad_s**2 / n_alpha
-    return max(short_period_damping_level(zeta, category), cap_level(cap, omega_rad_s, n_alpha, category))
+    return max(short_period_damping_level(zeta, category, damping_table), cap_level(cap, omega_rad_s, n_alpha, category))
 
 
 def phugoid_level(zeta: float, omega_rad_s: float) -> int:
@@ -152,9 +219,10 @@ def dutch_roll_level(zeta: float, omega_rad_s: float, category: str) -> int:
                    zeta >= 0.0 and omega_rad_s >= 0.4])
 
 
-def n_alpha_g_rad(z_w_1_s: float, u0_fps: float, g_fps2: float) -> float:
-    """Normal load factor per angle of attack, n/alpha = -Zw U0 / g (thesis section 3.1.2)."""
-    return -z_w_1_s * u0_fps / g_fps2
+def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -> float:
+    """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
+    3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
+    return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,26 @@ All take the response normalised by the demand: y = (signal - signal at the step
 so 1 is the demand. Times are measured from the step; crossing times are interpolated linearly
 between samples. A metric that does not exist for a response (no crossing, never settled) is None.
 
+Two families, both in ``step_metrics``:
+
+Against the demand (the tracking metrics, ``METRIC_KEYS``):
+
 - delay time: first time y reaches 0.5;
 - rise time: from the first 10% crossing to the first 90% crossing;
 - peak time and overshoot: time and excess of the maximum above the demand (no overshoot: peak time None, overshoot 0);
 - settling time (band 5% or 2% of the demand): time after which |y - 1| stays within the band to the end of the window;
 - steady-state error: (1 - y) at the end of the window, in % of the demand;
 - control activity: mean |surface rate| over the window in % of the rate limit.
+
+Against the response's own steady-state value (``STEADY_STATE_KEYS``, the definitions printed in the
+thesis's Table 7.2, and python-control's ``step_info`` convention: the final value is the last sample):
+- steady state: the response has one when it stays within +-5 % of its final value over the last
+  quarter of the window and the final value has the demand's sign (``settled``); ``final_value_ratio``
+  is that final value over the demand. Without one, every metric of this family is None;
+- delay, rise, overshoot and 5 % settling as above, with the final value in place of the demand;
+- peak time: the time of the maximum when it exceeds the final value by more than the 5 % band; a smaller
+  excess stays inside the band in which Table 7.2 calls the response settled, so there is no distinct
+  peak to arrive (peak time None; the overshoot is still measured).
 """
 
 from __future__ import annotations
@@ -28,6 +42,18 @@ METRIC_KEYS = (
     "steady_state_error_pct",
     "control_activity_pct",
 )
+STEADY_STATE_KEYS = (
+    "settled",
+    "final_value_ratio",
+    "delay_time_ss_s",
+    "rise_time_ss_s",
+    "peak_time_ss_s",
+    "settling_time_5pct_ss_s",
+    "overshoot_ss_pct",
+)
+ALL_METRIC_KEYS = METRIC_KEYS + STEADY_STATE_KEYS
+SETTLED_BAND = 0.05  # the steady-state test: within 5 % of the final value ...
+SETTLED_FRACTION = 0.25  # ... over the last quarter of the window
 
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:
@@ -74,6 +100,32 @@ def steady_state_error_pct(y) -> float:
     return (1.0 - float(y[-1])) * 100.0
 
 
+def final_value(t, y) -> float | None:
+    """The response's steady-state value (in units of the demand), or None if it has none: it must stay
+    within SETTLED_BAND of its last sample over the last SETTLED_FRACTION of the window, and the last
+    sample must have the demand's sign."""
+    y_final = float(y[-1])
+    if not y_final > 0.0:
+        return None
+    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
+    return y_final if np.all(np.abs(y[last] - y_final) <= SETTLED_BAND * y_final) else None
+
+
+def steady_state_metrics(t, y) -> dict[str, float | bool | None]:
+    """The Table 7.2 quantities of a response y (normalised by the demand) against its own final value."""
+    metrics: dict[str, float | bool | None] = dict.fromkeys(STEADY_STATE_KEYS)
+    y_final = final_value(t, y)
+    metrics["settled"] = y_final is not None
+    if y_final is None:
+        return metrics
+    z = y / y_final
+    overshoot = overshoot_pct(z)
+    metrics.update(final_value_ratio=y_final, delay_time_ss_s=delay_time(t, z), rise_time_ss_s=rise_time(t, z),
+                   peak_time_ss_s=peak_time(t, z) if overshoot > 100.0 * SETTLED_BAND else None,
+                   settling_time_5pct_ss_s=settling_time(t, z, SETTLED_BAND), overshoot_ss_pct=overshoot)
+    return metrics
+
+
 def control_activity_pct(t, surface_rad, rate_limit_rad_s: float) -> float:
     rate = np.abs(np.diff(surface_rad) / np.diff(t))
     return float(np.mean(rate)) / rate_limit_rad_s * 100.0
@@ -87,19 +139,21 @@ def step_metrics(
     surface_rad: np.ndarray | None = None,
     rate_limit_rad_s: float | None = None,
 ) -> dict[str, float | None]:
-    """All metrics of ``signal`` against a step of ``command`` that starts at window_s[0].
+    """All metrics (``ALL_METRIC_KEYS``) of ``signal`` against a step of ``command`` that starts at window_s[0].
 
     The step amplitude is the command inside the window minus the command just before it; the
     response is normalised by it from its value at the step.
     """
     start, end = window_s
     inside = (time_s >= start - 1e-9) & (time_s <= end + 1e-9)
+    metrics: dict[str, float | bool | None] = dict.fromkeys(ALL_METRIC_KEYS)
+    if inside.sum() < 3:  # a run that stopped before (or just after) the step: nothing to measure
+        return metrics
     before = np.nonzero(time_s < start - 1e-9)[0]
     k0 = np.nonzero(inside)[0][0]
     command_before = command[before[-1]] if len(before) else 0.0
     amplitude = float(command[k0] - command_before)
-    metrics: dict[str, float | None] = dict.fromkeys(METRIC_KEYS)
-    if amplitude == 0.0 or inside.sum() < 3:
+    if amplitude == 0.0:
         return metrics
     t = time_s[inside] - time_s[k0]
     y = (signal[inside] - signal[k0]) / amplitude
@@ -113,7 +167,8 @@ def step_metrics(
         settling_time_2pct_s=settling_time(t, y, 0.02),
         overshoot_pct=overshoot_pct(y),
         steady_state_error_pct=steady_state_error_pct(y),
+        **steady_state_metrics(t, y),
     )
     if surface_rad is not None and rate_limit_rad_s:
         metrics["control_activity_pct"] = control_activity_pct(t, surface_rad[inside], rate_limit_rad_s)
-    return {k: (None if v is None or not math.isfinite(v) else v) for k, v in metrics.items()}
+    return {k: (v if v is None or isinstance(v, bool) or math.isfinite(v) else None) for k, v in metrics.items()}

@@ -28,7 +28,7 @@ from harness.aircraft_data import default_schedule
 from harness.backend import Backend
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
-from harness.metrics import METRIC_KEYS, step_metrics
+from harness.metrics import ALL_METRIC_KEYS, step_metrics
 from harness.scenarios import Scenario
 from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, State, sample_time_s
 from harness.units import RAD_PER_DEG
@@ -310,12 +310,14 @@ def _case_result(i, record, recorded, commands, signals, last_row, status, stop,
                   metrics=result_metrics(data, scenario, duration_s))
 
 
-def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float) -> dict:
-    """The step metrics of the scenario's tracked response (all None where nothing is tracked)."""
-    window = scenario.metric_window_s(duration_s)
+def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float,
+                   window_s: tuple[float, float] | None = None) -> dict:
+    """The step metrics of the scenario's tracked response over ``window_s`` (default: the scenario's
+    metric window); all None where nothing is tracked."""
+    window = scenario.metric_window_s(duration_s) if window_s is None else window_s
     tracking = scenario.tracking
     if window is None or tracking is None or len(data) < 3:
-        return dict.fromkeys(METRIC_KEYS)
+        return dict.fromkeys(ALL_METRIC_KEYS)
     return step_metrics(
         data["time_s"].to_numpy(),
         data[tracking.signal].to_numpy(),

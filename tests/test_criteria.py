@@ -32,16 +32,42 @@ def test_table_7_2_on_second_order_systems():
     t = np.arange(0, 30, 0.01)
     slow = step_metrics(t, _second_order(0.7, 1.0, t), np.ones_like(t), (0.0, 30.0))  # peak 4.4 s
     slower = step_metrics(t, _second_order(0.7, 0.35, t), np.ones_like(t), (0.0, 30.0))
-    assert all(table_7_2(slow).values())
+    assert table_7_2(slow).passed and table_7_2(slow).reason == ""
     verdict = table_7_2(slower)
-    assert verdict["rise_time_s"] is False and verdict["settling_time_5pct_s"] is True
+    assert verdict.items["rise_time_ss_s"] is False and verdict.items["settling_time_5pct_ss_s"] is True
+    assert not verdict.passed and "rise_time_ss_s" in verdict.reason
     oscillatory = step_metrics(t, _second_order(0.25, 2.0, t), np.ones_like(t), (0.0, 30.0))
-    assert oscillatory["overshoot_pct"] == pytest.approx(100 * math.exp(-math.pi * 0.25 / math.sqrt(1 - 0.0625)), abs=0.05)
-    assert table_7_2(oscillatory)["overshoot_pct"] is False  # 44 % > 37 %
+    assert oscillatory["overshoot_ss_pct"] == pytest.approx(100 * math.exp(-math.pi * 0.25 / math.sqrt(1 - 0.0625)),
+                                                             abs=0.05)
+    assert table_7_2(oscillatory).items["overshoot_ss_pct"] is False  # 44 % > 37 %
     overdamped = step_metrics(t, _second_order(1.5, 2.0, t), np.ones_like(t), (0.0, 30.0))
-    assert table_7_2(overdamped)["peak_time_s"] is True  # no peak: nothing to exceed
-    assert criteria.TABLE_7_2_LIMITS == {"delay_time_s": 2.6, "rise_time_s": 5.0, "peak_time_s": 5.3,
-                                         "settling_time_5pct_s": 16.7, "overshoot_pct": 37.0}
+    assert table_7_2(overdamped).items["peak_time_ss_s"] is True  # no peak: nothing to arrive late
+    # the thesis's Table 7.2, as printed
+    assert criteria.TABLE_7_2_LIMITS == {"delay_time_ss_s": 2.6, "rise_time_ss_s": 5.0, "peak_time_ss_s": 5.3,
+                                         "settling_time_5pct_ss_s": 16.7, "overshoot_ss_pct": 37.0}
+
+
+def test_table_7_2_is_against_the_steady_state_and_the_error_is_its_own_verdict():
+    """A well-damped response settling at 0.6 of the demand meets Table 7.2 (its quantities are against
+    the steady-state value) and fails the steady-state-error verdict (40 % of the demand)."""
+    t = np.arange(0, 30, 0.01)
+    m = step_metrics(t, 0.6 * _second_order(0.7, 1.0, t), np.ones_like(t), (0.0, 30.0))
+    assert m["rise_time_s"] is None  # never reaches 90 % of the demand
+    assert table_7_2(m).passed
+    sse = criteria.steady_state_error(m)
+    assert not sse.passed and "40" in sse.reason
+
+
+def test_a_response_drifting_off_its_command_fails_table_7_2():
+    """The NDI-P pattern: a good rise, then a drift that leaves no steady state in the window."""
+    t = np.arange(0, 30, 0.01)
+    y = _second_order(0.7, 3.0, t) * (1.0 + 0.05 * t)  # 1.5 x the demand by 10 s, still climbing
+    m = step_metrics(t, y, np.ones_like(t), (0.0, 30.0))
+    assert m["rise_time_s"] is not None and m["settled"] is False
+    verdict = table_7_2(m)
+    assert not verdict.passed and not any(verdict.items.values())
+    assert verdict.reason == "no steady state in the window"
+    assert not criteria.steady_state_error(m).passed
 
 
 def test_civil_requirements():
@@ -49,12 +75,37 @@ def test_civil_requirements():
     y = _second_order(0.9, 1.0, t)  # overshoot 0.15 %, 1 % settling about 5 s
     m = step_metrics(t, y, np.ones_like(t), (0.0, 40.0))
     verdict = civil_requirements(t, y, 1.0, 36000.0, m["rise_time_s"], m["overshoot_pct"])
-    assert verdict == {"rise_time": True, "settling_time_1pct": True, "overshoot": True, "control_activity": None}
+    assert verdict.items == {"rise_time": True, "settling_time_1pct": True, "overshoot": True} and verdict.passed
     y = _second_order(0.5, 1.0, t)  # 16 % overshoot: fails above 305 m, passes below
     m = step_metrics(t, y, np.ones_like(t), (0.0, 40.0))
-    assert civil_requirements(t, y, 1.0, 36000.0, m["rise_time_s"], m["overshoot_pct"])["overshoot"] is False
-    assert civil_requirements(t, y, 1.0, 900.0, m["rise_time_s"], m["overshoot_pct"])["overshoot"] is True
-    assert civil_requirements(t, y, 1.0, 900.0, 1.0, 1.0, control_activity_pct=40.0)["control_activity"] is False
+    assert civil_requirements(t, y, 1.0, 36000.0, m["rise_time_s"], m["overshoot_pct"]).items["overshoot"] is False
+    assert civil_requirements(t, y, 1.0, 900.0, m["rise_time_s"], m["overshoot_pct"]).items["overshoot"] is True
+    assert civil_requirements(t, y, 1.0, 900.0, 1.0, 1.0, control_activity_pct=40.0).items["control_activity"] is False
+
+
+def test_civil_requirements_fail_a_response_that_never_rises():
+    t = np.arange(0, 40, 0.01)
+    y = 0.5 * _second_order(0.9, 1.0, t)
+    m = step_metrics(t, y, np.ones_like(t), (0.0, 40.0))
+    verdict = civil_requirements(t, y, 1.0, 36000.0, m["rise_time_s"], m["overshoot_pct"])
+    assert verdict.items["rise_time"] is False and verdict.items["settling_time_1pct"] is False
+    assert "never rises" in verdict.reason and "never settles" in verdict.reason
+
+
+def test_n_alpha_is_the_thesis_fc8_figure():
+    """Thesis section 3.1.2: n/alpha = -zw Ue / g = 0.2941 x 672.5 / 32.2 = 6.14 g/rad, with zw the
+    w-dot-solved Zw / (1 - Zwdot) of (3.6) (CR-2144 FC8: Zw -0.292, Zwdot 0.00704)."""
+    assert criteria.n_alpha_g_rad(-0.292, 0.00704, 672.5, 32.2) == pytest.approx(6.14, abs=0.005)
+
+
+@pytest.mark.parametrize("zeta, category, standard, thesis", [
+    (0.40, "C", 1, 2), (0.30, "C", 2, 3), (0.20, "C", 3, 4), (0.12, "B", 4, 3), (0.12, "A", 4, 3), (0.6, "C", 1, 1),
+])
+def test_thesis_table_5_1_against_the_standard(zeta, category, standard, thesis):
+    """Thesis Table 5.1 as printed (Cat C 0.5-1.3 / 0.35-2 / 0.25; Level 3 of A and B 0.1) against
+    MIL-F-8785C Table IV (Cat C 0.35-1.3 / 0.25-2 / 0.15)."""
+    assert short_period_damping_level(zeta, category) == standard
+    assert short_period_damping_level(zeta, category, "thesis-table-5.1") == thesis
 
 
 @pytest.mark.parametrize("zeta, category, level", [

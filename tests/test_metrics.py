@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from harness.metrics import METRIC_KEYS, settling_time, step_metrics
+from harness.metrics import ALL_METRIC_KEYS, settling_time, step_metrics
 
 ZETA, OMEGA = 0.5, 2.0
 OMEGA_D = OMEGA * math.sqrt(1 - ZETA**2)
@@ -93,10 +93,72 @@ def test_control_activity_is_mean_rate_over_rate_limit():
 def test_no_step_means_no_metrics():
     time_s = np.arange(0, 5, 0.01)
     m = step_metrics(time_s, np.zeros_like(time_s), np.zeros_like(time_s), (1.0, 5.0))
-    assert set(m) == set(METRIC_KEYS) and all(v is None for v in m.values())
+    assert set(m) == set(ALL_METRIC_KEYS) and all(v is None for v in m.values())
 
 
 def test_settling_interpolates_between_samples():
     t = np.array([0.0, 1.0, 2.0])
     y = np.array([0.0, 0.9, 1.0])
     assert settling_time(t, y, 0.05) == pytest.approx(1.5)
+
+
+def _steady_state_of(t, y):
+    from harness.metrics import steady_state_metrics
+
+    return steady_state_metrics(np.asarray(t), np.asarray(y))
+
+
+@pytest.mark.parametrize(("zeta", "omega", "gain"), [(0.5, 2.0, 1.0), (0.3, 1.2, 0.8), (0.6, 3.0, 1.15),
+                                                     (0.8, 3.0, 1.15)])
+def test_steady_state_metrics_are_python_controls_step_info(zeta, omega, gain):
+    """Table 7.2's quantities against the steady-state value (final-value convention) equal
+    python-control's step_info on the same samples, within one sample (step_info does not interpolate);
+    the peak time where the overshoot leaves the 5 % band (zeta 0.8: 1.5 %, no distinct peak)."""
+    import control
+
+    t = np.arange(0.0, 30.0 + 1e-9, 0.01)
+    sys = control.tf([gain * omega**2], [1.0, 2 * zeta * omega, omega**2])
+    _, y = control.step_response(sys, T=t)
+    info = control.step_info(y, T=t, SettlingTimeThreshold=0.05)
+    m = _steady_state_of(t, y)
+    assert m["settled"] and m["final_value_ratio"] == pytest.approx(gain, rel=1e-4)
+    assert m["rise_time_ss_s"] == pytest.approx(info["RiseTime"], abs=0.011)
+    assert m["settling_time_5pct_ss_s"] == pytest.approx(info["SettlingTime"], abs=0.011)
+    assert m["overshoot_ss_pct"] == pytest.approx(info["Overshoot"], abs=0.01)
+    if info["Overshoot"] > 5.0:
+        assert m["peak_time_ss_s"] == pytest.approx(info["PeakTime"], abs=0.011)
+    else:
+        assert m["peak_time_ss_s"] is None
+
+
+def test_a_response_settled_off_the_demand_is_graded_against_its_own_steady_state():
+    """A first-order response settling at 0.5 of the demand: against the demand it never rises to 90 %
+    nor settles; against its steady state (Table 7.2's definitions) it rises in ln(9) tau."""
+    t = np.arange(0.0, 30.0 + 1e-9, 0.01)
+    y = 0.5 * (1 - np.exp(-t / 1.5))
+    m = step_metrics(t, y, np.ones_like(t), (0.0, 30.0))
+    assert m["rise_time_s"] is None and m["settling_time_5pct_s"] is None
+    assert m["steady_state_error_pct"] == pytest.approx(50.0, abs=1e-3)
+    assert m["settled"] is True and m["final_value_ratio"] == pytest.approx(0.5, rel=1e-6)
+    assert m["rise_time_ss_s"] == pytest.approx(1.5 * math.log(9.0), abs=1e-3)
+    assert m["delay_time_ss_s"] == pytest.approx(1.5 * math.log(2.0), abs=1e-3)
+    assert m["peak_time_ss_s"] is None and m["overshoot_ss_pct"] == 0.0
+
+
+@pytest.mark.parametrize("y_of_t", [
+    lambda t: 1 - np.exp(-t) + 0.02 * t,           # drifts off: 8 % in the last quarter of 30 s
+    lambda t: (1 - np.exp(-t)) * np.exp(-t / 10),  # rises, then decays away
+    lambda t: -(1 - np.exp(-t)),                   # the wrong way
+])
+def test_a_drifting_response_has_no_steady_state(y_of_t):
+    t = np.arange(0.0, 30.0 + 1e-9, 0.01)
+    m = step_metrics(t, y_of_t(t), np.ones_like(t), (0.0, 30.0))
+    assert m["settled"] is False
+    assert all(m[k] is None for k in ("final_value_ratio", "rise_time_ss_s", "settling_time_5pct_ss_s",
+                                      "overshoot_ss_pct"))
+
+
+def test_a_run_that_stopped_before_the_step_has_no_metrics():
+    t = np.arange(0.0, 0.5, 0.01)
+    m = step_metrics(t, np.zeros_like(t), np.zeros_like(t), (1.0, 30.0))
+    assert all(v is None for v in m.values())
