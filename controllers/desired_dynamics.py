@@ -8,6 +8,7 @@ exact zero-order-hold steps):
 - PI (6.43), (7.19):       v = Kp e + Ki int e dt                -> (Kp s + Ki) / (s^2 + Kp s + Ki)
 - RQ (6.45), (7.20):       v = K_RQ / (s + b) e                  -> K_RQ / (s^2 + b s + K_RQ)
 - tracking (6.8), (7.21):  v = y_c' + k (y_c - y)                -> e' + k e = 0
+- none (Figs 7.3-7.5):     v = y_c, the inversion alone          -> y / y_c = 1 / s
 with e = y_c - y. Without a reference model y_c' of a step is zero, and tracking equals P.
 """
 
@@ -18,7 +19,7 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-KINDS = ("p", "pi", "rq", "tracking")
+KINDS = ("p", "pi", "rq", "tracking", "none")
 
 
 class DesiredDynamics:
@@ -40,6 +41,8 @@ class DesiredDynamics:
         """v at this step; the internal state then advances by one step."""
         e = y_cmd - y
         g = self.gains
+        if self.kind == "none":
+            return np.broadcast_to(y_cmd, np.shape(y)).astype(float)
         if self.kind == "p":
             return g["Kp"] * e
         if self.kind == "tracking":

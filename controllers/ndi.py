@@ -25,13 +25,14 @@ REFERENCE_PARAMETERS = {
 }
 # gains of each kind of desired dynamics, and their thesis values: (7.18)-(7.21) for q,
 # Table 7.4 for p and Table 7.5 for r
-_GAIN_NAMES = {"p": ("Kp",), "pi": ("Kp", "Ki"), "rq": ("K_RQ", "b"), "tracking": ("k",)}
+_GAIN_NAMES = {"p": ("Kp",), "pi": ("Kp", "Ki"), "rq": ("K_RQ", "b"), "tracking": ("k",), "none": ()}
 THESIS_GAINS = {
-    "q": {"p": (3.0,), "pi": (4.0, 4.0), "rq": (9.0, 4.2), "tracking": (3.0,)},
+    "q": {"p": (3.0,), "pi": (4.0, 4.0), "rq": (9.0, 4.2), "tracking": (3.0,), "none": ()},
     "p": {"p": (3.0,), "pi": (2.0, 2.0), "rq": (3.2, 4.0), "tracking": (3.0,)},
     "r": {"p": (3.0,), "pi": (2.0, 2.0), "rq": (9.0, 4.8), "tracking": (3.0,)},
 }
-_EQUATIONS = {"p": "(7.18)", "pi": "(7.19)", "rq": "(7.20)", "tracking": "(6.8), (7.21)"}
+_EQUATIONS = {"p": "(7.18)", "pi": "(7.19)", "rq": "(7.20)", "tracking": "(6.8), (7.21)",
+              "none": "no outer loop, q-dot = q_c (Figs 7.3-7.5)"}
 
 
 def gain_parameters(kind: str, channel: str, suffix: str) -> dict[str, Parameter]:
@@ -120,9 +121,11 @@ class LateralNDI(Controller):
 
 
 def _pitch_class(kind: str) -> type[PitchRateNDI]:
+    name, description = (("ndi-inversion", "pitch-rate inversion alone, no outer loop: q-dot follows q_c")
+                         if kind == "none" else (f"ndi-{kind}", f"pitch-rate NDI with {kind.upper()} desired dynamics"))
     return type(f"PitchRateNDI_{kind}", (PitchRateNDI,), {
-        "name": f"ndi-{kind}", "kind": kind,
-        "description": f"pitch-rate NDI with {kind.upper()} desired dynamics",
+        "name": name, "kind": kind,
+        "description": description,
         "equations": f"(7.4), {_EQUATIONS[kind]}, reference model (7.24)",
         "parameters": {"design_point": DESIGN_POINT, **gain_parameters(kind, "q", ""), **REFERENCE_PARAMETERS},
     })
@@ -138,5 +141,5 @@ def _lateral_class(kind: str) -> type[LateralNDI]:
     })
 
 
-NDI_CONTROLLERS = [_pitch_class(k) for k in ("p", "pi", "rq", "tracking")] + \
+NDI_CONTROLLERS = [_pitch_class(k) for k in ("p", "pi", "rq", "tracking", "none")] + \
     [_lateral_class(k) for k in ("p", "pi", "rq", "tracking")]

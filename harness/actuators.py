@@ -147,7 +147,7 @@ class Actuator:
 
 
 class RudderLimitSchedule:
-    """Rudder position limit (rad) on calibrated airspeed (kt); the table is a flagged placeholder."""
+    """Rudder position limit (rad) on calibrated airspeed (kt); the table is flagged secondary-sourced."""
 
     def __init__(self):
         self.vc_kts, self.limit_rad = read_rudder_limit_schedule()

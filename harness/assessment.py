@@ -25,10 +25,12 @@ from harness.campaigns import (
     CAMPAIGNS,
     FOUR_POINTS,
     CampaignRuns,
+    graded_window_s,
     metrics_table,
     points_of,
     run_campaigns,
 )
+from harness.runner import result_metrics
 from harness.flight_points import reference_condition
 from harness.aircraft_data import default_schedule
 from harness.scenarios import scenario_by_name
@@ -45,32 +47,54 @@ def flight_phase_category(point_name: str) -> str:
 
 def n_alpha_at(point) -> float:
     ref = reference_condition(point)
-    zw = default_schedule().lookup_named(point.mach, point.altitude_ft)["Zw"]
-    return criteria.n_alpha_g_rad(zw, ref.u_fps, float(gravity_fps2(point.altitude_ft)))
+    derivatives = default_schedule().lookup_named(point.mach, point.altitude_ft)
+    return criteria.n_alpha_g_rad(derivatives["Zw"], derivatives["Zwdot"], ref.u_fps,
+                                  float(gravity_fps2(point.altitude_ft)))
+
+
+def _verdict_columns(prefix: str, verdict: criteria.Verdict) -> dict:
+    return {**{f"{prefix}_{k}": v for k, v in verdict.items.items()}, f"{prefix}_pass": verdict.passed,
+            f"{prefix}_reason": verdict.reason}
 
 
 def grade(names, runs: CampaignRuns) -> pd.DataFrame:
-    """The metrics table with the verdicts of Table 7.2, the civil requirements and the LOES level."""
+    """The metrics table with the verdicts: Table 7.2 (``t72_*``, against the steady state), the
+    steady-state error against the demand (``sse_*``), the civil requirements (``civil_*``), each with the
+    reason it failed, the LOES short-period level, the dropback of a pulse, and, for step runs graded over
+    a shorter window than the run, the same verdicts over the whole run (``long_*``)."""
     table = metrics_table(names, runs)
     extra = []
     for name in names:
-        for series in CAMPAIGNS[name].series:
+        campaign = CAMPAIGNS[name]
+        for series in campaign.series:
             scenario = scenario_by_name(series.scenario)
             tracking = scenario.tracking
             for point_name, point, result in zip(series.points, points_of(series.points), runs.results[series.key()]):
-                m = result.metrics
-                row = {f"t72_{k}": v for k, v in criteria.table_7_2(m).items()}
-                row["t72_pass"] = all(v is not False for v in row.values()) and m.get("rise_time_s") is not None
-                window = scenario.metric_window_s(result.metadata["duration_s"])
+                duration = result.metadata["duration_s"]
+                window = graded_window_s(campaign, scenario, duration)
+                m = result_metrics(result.data, scenario, duration, window)
+                row = {**_verdict_columns("t72", criteria.table_7_2(m)),
+                       **_verdict_columns("sse", criteria.steady_state_error(m))}
                 d = result.data
                 inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
                 amplitude = scenario.amplitude_rad()
-                civil = criteria.civil_requirements(
-                    d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
-                    point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
-                    m["control_activity_pct"] if series.turbulence else None)
-                row.update({f"civil_{k}": v for k, v in civil.items()})
-                row.update(_equivalent_system(series, point, point_name, d, inside, amplitude, tracking.signal))
+                if inside.sum() >= 3:
+                    civil = criteria.civil_requirements(
+                        d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
+                        point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
+                        m["control_activity_pct"] if series.turbulence else None)
+                else:
+                    civil = criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
+                row.update(_verdict_columns("civil", civil))
+                full_run = scenario.metric_window_s(duration)
+                if scenario.shape == "step" and window != full_run:
+                    long = result_metrics(d, scenario, duration, full_run)
+                    row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
+                               long_steady_state_error_pct=long["steady_state_error_pct"],
+                               long_t72_pass=criteria.table_7_2(long).passed,
+                               long_sse_pass=criteria.steady_state_error(long).passed)
+                if inside.sum() >= 3:
+                    row.update(_equivalent_system(series, point, point_name, d, inside, amplitude, tracking.signal))
                 if series.scenario == "q-pulse" and result.status == "ok":
                     row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
                                                  d["theta_pert_rad"].to_numpy(), window[1]))
@@ -87,7 +111,8 @@ def _equivalent_system(series, point, point_name, data, inside, amplitude, signa
 
 
 def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, point_name: str) -> dict:
-    """LOES fit of a pitch-rate step (from its start) and its MIL-F-8785C short-period level."""
+    """LOES fit of a pitch-rate step (from its start) and its MIL-F-8785C short-period level (and the level
+    the thesis's Table 5.1 damping minima would give)."""
     y = (q_rad_s - q_rad_s[0]) / amplitude_rad_s
     if not np.all(np.isfinite(y)) or len(time_s) < 100:
         return {}
@@ -96,7 +121,9 @@ def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, poin
     category = flight_phase_category(point_name)
     return {"loes_zeta": fit.zeta, "loes_omega_rad_s": fit.omega_rad_s, "loes_delay_s": fit.delay_s,
             "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error, "category": category,
-            "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category)}
+            "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category),
+            "short_period_level_thesis_table_5_1": criteria.short_period_level(
+                fit.zeta, fit.omega_rad_s, n_alpha, category, "thesis-table-5.1")}
 
 
 # -- figures -------------------------------------------------------------------------------------------
@@ -134,8 +161,8 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
             ax.plot(d["time_s"], d[command] / DEG, "k--", linewidth=1.0, label="command")
             if first.scenario.endswith("step"):
                 amplitude = scenario_by_name(first.scenario).amplitude_rad() / DEG
-                ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_pct"] / 100), color="tab:red",
-                           linestyle=":", linewidth=0.8, label="Table 7.2 overshoot")
+                ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_ss_pct"] / 100), color="tab:red",
+                           linestyle=":", linewidth=0.8, label="Table 7.2 overshoot (on the demand)")
                 for band in (0.95, 1.05):
                     ax.axhline(amplitude * band, color="grey", linestyle=":", linewidth=0.6)
         ax.set_title(point_name)
@@ -211,8 +238,91 @@ def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
                                                           category),
             "roll_mode_level": criteria.roll_mode_level(-1.0 / lat["roll"]["eigenvalue_1_s"]),
             "spiral_level": criteria.spiral_level(lat["spiral"]["eigenvalue_1_s"], category),
+            "short_period_level_thesis_table_5_1": criteria.short_period_level(
+                sp["zeta"], sp["omega_rad_s"], n_alpha, category, "thesis-table-5.1"),
         })
     return pd.DataFrame(rows)
+
+
+def window_dependent_verdicts(graded: pd.DataFrame) -> pd.DataFrame:
+    """Step runs whose Table 7.2 or steady-state-error verdict differs between the graded window and the
+    whole run."""
+    if "long_t72_pass" not in graded:
+        return pd.DataFrame()
+    rows = graded[graded["long_t72_pass"].notna()]
+    differ = rows[(rows["t72_pass"] != rows["long_t72_pass"].astype(bool))
+                  | (rows["sse_pass"] != rows["long_sse_pass"].astype(bool))]
+    return differ[["campaign", "series", "point", "window_s", "t72_pass", "sse_pass", "steady_state_error_pct",
+                   "long_window_s", "long_t72_pass", "long_sse_pass", "long_steady_state_error_pct"]]
+
+
+def table_5_1_changes(graded: pd.DataFrame, bare: pd.DataFrame) -> pd.DataFrame:
+    """Every short-period grade that the thesis's Table 5.1 damping minima would change."""
+    rows = []
+    if "short_period_level_thesis_table_5_1" in graded:
+        loes = graded[graded["short_period_level"].notna()]
+        changed = loes[loes["short_period_level"] != loes["short_period_level_thesis_table_5_1"]]
+        for _, row in changed.iterrows():
+            rows.append({"source": f"{row['campaign']}: {row['series']}", "point": row["point"],
+                         "category": row["category"], "zeta": row["loes_zeta"],
+                         "level_mil_f_8785c": int(row["short_period_level"]),
+                         "level_thesis_table_5_1": int(row["short_period_level_thesis_table_5_1"])})
+    for _, row in bare[bare["short_period_level"] != bare["short_period_level_thesis_table_5_1"]].iterrows():
+        rows.append({"source": "bare aircraft", "point": row["point"], "category": row["category"],
+                     "zeta": row["short_period_zeta"], "level_mil_f_8785c": int(row["short_period_level"]),
+                     "level_thesis_table_5_1": int(row["short_period_level_thesis_table_5_1"])})
+    return pd.DataFrame(rows, columns=["source", "point", "category", "zeta", "level_mil_f_8785c",
+                                       "level_thesis_table_5_1"])
+
+
+def plant_description(runs: CampaignRuns) -> str:
+    """Which plant and equations produced the runs, read from the runs' own metadata."""
+    variants = sorted({r.metadata["backend"].get("equations", "-") for results in runs.results.values()
+                       for r in results})
+    names = sorted({r.metadata["backend"]["name"] for results in runs.results.values() for r in results})
+    if names == ["jsbsim"]:
+        return "JSBSim (gravity and Euler kinematics resolved exactly, as the native 'full' equations)"
+    text = {"full": "the full equations (exact gravity and Euler kinematics; CR-2144's modes)",
+            "thesis": "the thesis's (6.21)-(6.22) as printed (small-angle gravity and kinematics)"}
+    return "native plant on " + " and ".join(text.get(v, v) for v in variants)
+
+
+def definitions_text(plant: str) -> list[str]:
+    """The paragraphs saying how every verdict of the report is defined."""
+    return [
+        f"Plant: {plant}. Points: Table 7.3's climb (M 0.76, 25,000 ft), cruise (M 0.85, 36,000 ft), descent "
+        "(M 0.5, 20,000 ft) and approach (M 0.25, 8,000 ft); `cruise-ch8` is chapter 8's cruise, M 0.85 at "
+        "40,000 ft (thesis 8.2.2-8.2.3), where the chapter-8 laws are designed and their cruise campaigns fly; "
+        "FC5-FC10 are CR-2144's conditions.",
+        "Table 7.2 (`t72_pass`): delay <= 2.6 s, 10-90 % rise <= 5 s, peak time <= 5.3 s, 5 % settling <= 16.7 s, "
+        "overshoot <= 37 %, each against the response's own steady-state value as the table defines them "
+        "(python-control's step_info convention: the final value is the last sample of the window). A "
+        "response has a steady state when it stays within 5 % of its final value over the last quarter of the "
+        "window; without one, or with any item undefined, it fails (`t72_reason`). The tracking metrics "
+        "(`rise_time_s`, `overshoot_pct`, `steady_state_error_pct`, ...) are against the demand.",
+        f"Steady-state error (`sse_pass`): |error| against the demand <= {criteria.STEADY_STATE_ERROR_LIMIT_PCT:g} "
+        "% in a window where the response has a steady state (thesis 9.5, 9.6.1). Civil (`civil_pass`, thesis "
+        "7.5): against the demand, rise < 5 s, 1 % settling < 20 s, overshoot < 5 % above 305 m (30 % below), "
+        "mean elevator rate < 33 % of the maximum under moderate turbulence; a response that never rises or "
+        "never settles fails.",
+        "Windows: each campaign's graded window is in the table below (`window_s`, seconds after the step; a "
+        "pulse is graded over its 5 s plateau and its return is the dropback). Step runs last 30 s and are also "
+        "graded over the whole run (`long_*`); the verdicts that differ between the two windows are tabled.",
+        "Short-period level: a low-order equivalent system fitted to the first 10 s of each q-step, graded by "
+        "MIL-F-8785C Class III damping (Table IV) and CAP (Figures 1-3) with n/alpha = -Zw U0 / ((1 - Zwdot) g); "
+        "Category C at approach and FC1-FC2, B elsewhere. The thesis's Table 5.1 prints other damping minima "
+        "(Category C 0.5 / 0.35 / 0.25); the grades they would change are tabled.",
+    ]
+
+
+def _section(md: list, body: list, title: str, paragraphs: list[str], frame: pd.DataFrame | None = None,
+             index: bool = False, empty: str = "None.") -> None:
+    """One report section, in both the Markdown and the HTML."""
+    md += [f"## {title}", "", *[f"{p}\n" for p in paragraphs]]
+    body += [f"<h2>{html.escape(title)}</h2>", *[f"<p>{html.escape(p)}</p>" for p in paragraphs]]
+    if frame is not None:
+        md += [markdown_table(frame, index=index) if len(frame) else empty, ""]
+        body += [frame.to_html(index=index, float_format="%.3g") if len(frame) else f"<p>{empty}</p>"]
 
 
 # -- the report --------------------------------------------------------------------------------------
@@ -289,9 +399,15 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         if name == "best-of-each":
             figures[name].append(cstar_figure(runs, name, out / f"{name}_cstar.png"))
     summary = summary_table(graded)
-    shown = ["series", "point", "status", "delay_time_s", "rise_time_s", "peak_time_s", "settling_time_5pct_s",
-             "overshoot_pct", "steady_state_error_pct", "control_activity_pct", "t72_pass", "short_period_level",
+    shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
+             "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",
+             "sse_pass", "civil_pass", "long_steady_state_error_pct", "long_t72_pass", "short_period_level",
              "q_m_over_q_s", "db_over_q_s_s"]
+    plant = plant_description(runs)
+    windows = pd.DataFrame([{"campaign": n, "figures": CAMPAIGNS[n].figures,
+                             "window_s": "plateau (5 s)" if CAMPAIGNS[n].series[0].scenario.endswith("pulse")
+                             else ("whole run" if CAMPAIGNS[n].window_s is None else f"{CAMPAIGNS[n].window_s:g}"),
+                             "source": CAMPAIGNS[n].window_source} for n in names])
     md = [f"# B747 flight-control assessment ({backend_name} backend)", "",
           "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
           "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
@@ -311,6 +427,15 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
             "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", bare.to_html(index=False),
             "<p>Dropback and C* are computed, not graded: no boundary with a primary source was found.</p>",
             "<h2>The thesis's claims against ours</h2>", claims.to_html(index=False)]
+    _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
+    _section(md, body, "Verdicts that depend on the window",
+             ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from "
+              "the one over the whole 30 s run. The thesis's claims refer to its figures, whose window it does "
+              "not state except for Fig. 9.5 (30 s); its 9.6.1 steady-state errors match the 10 s window."],
+             window_dependent_verdicts(graded), empty="No verdict depends on the window.")
+    _section(md, body, "Grades the thesis's Table 5.1 would change",
+             ["Short-period levels under MIL-F-8785C Table IV (graded) and under the thesis's Table 5.1 minima."],
+             table_5_1_changes(graded, bare), empty="No grade would change.")
     if disagreement is not None:
         md += ["## Where JSBSim and the native plant disagree", "",
                markdown_table(disagreement) if len(disagreement) else "Nowhere beyond the limits.", ""]
@@ -340,6 +465,8 @@ def summary_table(graded: pd.DataFrame) -> pd.DataFrame:
         rows.append({"campaign": name, "figures": CAMPAIGNS[name].figures, "runs": len(group),
                      "ok": int((group["status"] == "ok").sum()),
                      "table_7_2_pass": int(group["t72_pass"].sum()),
+                     "steady_state_error_pass": int(group["sse_pass"].sum()),
+                     "civil_pass": int(group["civil_pass"].sum()),
                      "median_rise_s": group["rise_time_s"].median(),
                      "median_overshoot_pct": group["overshoot_pct"].median()})
     return pd.DataFrame(rows)

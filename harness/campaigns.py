@@ -1,9 +1,20 @@
 """The thesis's evaluation campaigns, named after its figures, as plain data and one runner.
 
 A campaign is a list of series: one controller with its parameters on one scenario at a set of flight
-points. ``run_campaigns`` runs every distinct series once (series shared by campaigns are run once),
-the points of a series as one batch, and returns tidy DataFrames: one row of metrics per campaign,
-series and point, and the time histories of the graded signal, its command and its surface.
+points, and the window its responses are graded over. ``run_campaigns`` runs every distinct series once
+(series shared by campaigns are run once), the points of a series as one batch, and returns tidy
+DataFrames: one row of metrics per campaign, series and point, and the time histories of the graded
+signal, its command and its surface.
+
+Windows. The thesis states the length of one step figure (Fig. 9.5, "for 30 seconds") and of its
+pulses (5 s, chapter 8). For the other step figures it states none; their steady-state errors in
+9.6.1 (PI NDI about 2 % at cruise and 5 % at approach) are what a 10 s window gives here and not what
+30 s gives (9 % and 11.5 %), so those campaigns are graded over the first 10 s after the step
+(``STEP_WINDOW_S``), and every step run is also graded over the whole 30 s run (the "long" window).
+
+Points. Table 7.3's four points, except chapter 8's "cruise", which is M 0.85 at 40,000 ft
+(``cruise-ch8``, sections 8.2.2-8.2.3): the chapter-8 laws are designed there and its cruise
+campaigns fly there.
 """
 
 from __future__ import annotations
@@ -15,11 +26,14 @@ import pandas as pd
 
 from controllers import make_controller
 from harness.disturbance import add_true_disturbance
+from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, point_at, point_by_name
-from harness.runner import Result, simulate
+from harness.runner import Result, result_metrics, simulate
 from harness.scenarios import scenario_by_name
 
 FOUR_POINTS = ("climb", "cruise", "descent", "approach")
+CHAPTER_8_CRUISE = "cruise-ch8"
+STEP_WINDOW_S = 10.0  # graded window after a step where the thesis states none (module docstring)
 CASE_TIME_LIMIT_S = 300.0  # wall time a case may take before a blocking controller is stopped
 APPENDIX_C_POINTS = ("FC5", "FC6", "FC7", "FC8", "FC9", "FC10")
 
@@ -45,6 +59,19 @@ class Campaign:
     series: tuple[Series, ...]
     extra_signal: str | None = None  # a controller signal worth a figure of its own
     extra_truth: str | None = None  # and the true value to draw beside it
+    # graded window after the step (s; None: the whole run) and where it comes from; pulses are graded
+    # over their plateau whatever this says
+    window_s: float | None = STEP_WINDOW_S
+    window_source: str = "not stated by the thesis; 10 s matches its 9.6.1 steady-state errors"
+
+
+def graded_window_s(campaign: Campaign, scenario, duration_s: float) -> tuple[float, float]:
+    """The interval a campaign's response is graded over: a pulse's plateau, else the campaign's window
+    after the step (the whole run when it has none)."""
+    start = scenario.params["start_s"]
+    if scenario.shape == "pulse" or campaign.window_s is None:
+        return scenario.metric_window_s(duration_s)
+    return start, min(start + campaign.window_s, duration_s)
 
 
 def _s(label, controller, scenario, points, turbulence=False, **params) -> Series:
@@ -53,11 +80,28 @@ def _s(label, controller, scenario, points, turbulence=False, **params) -> Serie
 
 def points_of(names) -> list[FlightPoint]:
     """Flight points from names or MACH/ALTITUDE_FT."""
-    return [point_at(*map(float, n.split("/"))) if "/" in n else point_by_name(n) for n in names]
+    points = []
+    for name in names:
+        if "/" not in name:
+            points.append(point_by_name(name))
+            continue
+        try:
+            mach, altitude_ft = (float(x) for x in name.split("/"))
+        except ValueError:
+            raise HarnessError(f"Flight point '{name}' is neither a named point nor MACH/ALTITUDE_FT "
+                               "(e.g. 0.8/40000).") from None
+        points.append(point_at(mach, altitude_ft))
+    return points
 
 
 NDI_KINDS = ("p", "pi", "rq", "tracking")
+_PULSE = {"window_s": None, "window_source": "the 5 s plateau of the thesis's 1 deg/s pulse (8.2.2)"}
+_CH8 = {"design_point": CHAPTER_8_CRUISE}
 CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
+    Campaign("ndi-no-outer-loop", "7.3-7.5", "Pitch-rate inversion with no outer loop, 1 deg/s command, M 0.9 / 40,000 ft",
+             (_s("inversion alone", "ndi-inversion", "q-step", ["0.9/40000"], design_point="0.9/40000"),),
+             extra_signal="mach", window_s=None, window_source="the whole run (the thesis's figures show the first "
+             "seconds and the departure that follows)"),
     Campaign("ndi-desired-dynamics", "7.6, 7.7", "NDI: four desired dynamics at cruise, 1 deg/s q-step",
              tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"]) for k in NDI_KINDS)),
     Campaign("ndi-reference-model", "7.9", "NDI with the reference model 64/(s^2+16s+64) at cruise",
@@ -68,26 +112,35 @@ CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
     Campaign("ndi-lateral", "7.14, 7.15", "Lateral NDI at cruise: p and r steps",
              tuple(_s(f"{k.upper()} {axis}", f"ndi-lateral-{k}", f"{axis}-step", ["cruise"])
                    for axis in ("p", "r") for k in NDI_KINDS)),
-    Campaign("smc-gain-cruise", "8.3, 8.5, 8.6", "SMC with the sign function, gain k, 1 deg/s pulse at cruise",
-             tuple(_s(f"k = {k}", "smc-sign", "q-pulse", ["cruise"], k=k) for k in (0.45, 0.07, 0.01))),
-    Campaign("smc-gain-points", "8.8, 8.9", "SMC (sign), k = 0.01 and 0.03 at the four points, pulse",
-             tuple(_s(f"k = {k}", "smc-sign", "q-pulse", FOUR_POINTS, k=k) for k in (0.01, 0.03))),
-    Campaign("smc-smoothing", "8.11, 8.12", "SMC: sign against boundary layer (k = 0.01), pulse at cruise",
-             (_s("sign", "smc-sign", "q-pulse", ["cruise"]), _s("smoothed", "smc-sat", "q-pulse", ["cruise"]))),
-    Campaign("smc-p-term", "8.13", "Smoothed SMC with and without the P term, pulse at cruise",
-             (_s("SMC", "smc-sat", "q-pulse", ["cruise"]), _s("P-SMC", "smc-p", "q-pulse", ["cruise"]))),
-    Campaign("smc-variants", "8.14", "SMC, P-SMC and PI-SMC (k = 0.01), pulse at cruise",
-             (_s("SMC", "smc-sat", "q-pulse", ["cruise"]), _s("P-SMC", "smc-p", "q-pulse", ["cruise"]),
-              _s("PI-SMC", "smc-pi", "q-pulse", ["cruise"], k=0.01))),
-    Campaign("pi-ndi-vs-pi-smc", "8.15", "PI NDI against PI SMC, q-step at cruise",
-             (_s("PI NDI", "ndi-pi", "q-step", ["cruise"]), _s("PI SMC", "smc-pi", "q-step", ["cruise"]))),
-    Campaign("smc-four-points", "8.16-8.18", "The three smoothed SMC laws at the four points, q-step",
-             tuple(_s(label, c, "q-step", FOUR_POINTS) for label, c in
+    Campaign("smc-gain-cruise", "8.3, 8.5, 8.6", "SMC with the sign function, gain k, 1 deg/s pulse at chapter 8's "
+             "cruise (M 0.85 / 40,000 ft)",
+             tuple(_s(f"k = {k}", "smc-sign", "q-pulse", [CHAPTER_8_CRUISE], k=k, **_CH8) for k in (0.45, 0.07, 0.01)),
+             **_PULSE),
+    Campaign("smc-gain-points", "8.8, 8.9", "SMC (sign, designed at chapter 8's cruise), k = 0.01 and 0.03 at the "
+             "four points, pulse",
+             tuple(_s(f"k = {k}", "smc-sign", "q-pulse", FOUR_POINTS, k=k, **_CH8) for k in (0.01, 0.03)), **_PULSE),
+    Campaign("smc-smoothing", "8.11, 8.12", "SMC: sign against boundary layer (k = 0.01), pulse at chapter 8's cruise",
+             (_s("sign", "smc-sign", "q-pulse", [CHAPTER_8_CRUISE], **_CH8),
+              _s("smoothed", "smc-sat", "q-pulse", [CHAPTER_8_CRUISE], **_CH8)), **_PULSE),
+    Campaign("smc-p-term", "8.13", "Smoothed SMC with and without the P term, pulse at chapter 8's cruise",
+             (_s("SMC", "smc-sat", "q-pulse", [CHAPTER_8_CRUISE], **_CH8),
+              _s("P-SMC", "smc-p", "q-pulse", [CHAPTER_8_CRUISE], **_CH8)), **_PULSE),
+    Campaign("smc-variants", "8.14", "SMC, P-SMC and PI-SMC (k = 0.01), pulse at chapter 8's cruise",
+             (_s("SMC", "smc-sat", "q-pulse", [CHAPTER_8_CRUISE], **_CH8),
+              _s("P-SMC", "smc-p", "q-pulse", [CHAPTER_8_CRUISE], **_CH8),
+              _s("PI-SMC", "smc-pi", "q-pulse", [CHAPTER_8_CRUISE], k=0.01, **_CH8)), **_PULSE),
+    Campaign("pi-ndi-vs-pi-smc", "8.15", "PI NDI against PI SMC, q-step at chapter 8's cruise",
+             (_s("PI NDI", "ndi-pi", "q-step", [CHAPTER_8_CRUISE], **_CH8),
+              _s("PI SMC", "smc-pi", "q-step", [CHAPTER_8_CRUISE], **_CH8))),
+    Campaign("smc-four-points", "8.16-8.18", "The three smoothed SMC laws (designed at chapter 8's cruise) at the "
+             "four points, q-step",
+             tuple(_s(label, c, "q-step", FOUR_POINTS, **_CH8) for label, c in
                    (("SMC", "smc-sat"), ("P-SMC", "smc-p"), ("PI-SMC", "smc-pi")))),
     Campaign("adaptive-mach", "9.4, 9.5", "Adaptive NDI: Mach estimate for four update gains (M 0.75, 40,000 ft)",
              tuple(_s(f"gain {g:g}", "adaptive-ndi", "q-step", ["0.75/40000"], gamma=g, design_point="0.8/40000")
                    for g in (1.0, 10.0, 50.0, 100.0)),
-             extra_signal="mach_estimate", extra_truth="mach"),
+             extra_signal="mach_estimate", extra_truth="mach", window_s=None,
+             window_source="the whole 30 s run (Fig. 9.5: 'for 30 seconds')"),
     Campaign("do-disturbance", "9.7", "DO-SMC: disturbance estimate against the true disturbance, q-step",
              (_s("DO-SMC", "do-smc", "q-step", FOUR_POINTS),),
              extra_signal="disturbance_estimate_rad_s2", extra_truth="disturbance_true_rad_s2"),
@@ -103,12 +156,14 @@ CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
               _s("adaptive P NDI", "adaptive-ndi", "q-step", ["0.8/40000"], design_point="0.8/40000",
                  initial_mach="0.85"),
               _s("adaptive P-SMC", "do-smc-p", "q-step", ["0.8/40000"]))),
-    Campaign("appendix-c", "Appendix C", "PI NDI, PI SMC and adaptive P-SMC at FC5-FC10",
+    Campaign("appendix-c", "C.1-C.4", "DO-SMC, adaptive P-SMC, PI NDI and PI SMC at FC5-FC10",
              tuple(_s(label, c, "q-step", APPENDIX_C_POINTS) for label, c in
-                   (("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi"), ("adaptive P-SMC", "do-smc-p")))),
+                   (("DO-SMC", "do-smc"), ("adaptive P-SMC", "do-smc-p"), ("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi")))),
     Campaign("civil-turbulence", "section 7.5", "Control activity under moderate turbulence (civil requirement)",
              tuple(_s(label, c, "q-step", FOUR_POINTS, turbulence=True) for label, c in
-                   (("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi"), ("adaptive P-SMC", "do-smc-p")))),
+                   (("PI NDI", "ndi-pi"), ("PI SMC", "smc-pi"), ("adaptive P-SMC", "do-smc-p"))),
+             window_s=None, window_source="the whole 30 s run: the requirement is a mean elevator rate (7.5 states "
+             "no window)"),
 )}
 
 
@@ -158,14 +213,19 @@ def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callab
 
 
 def metrics_table(names, runs: CampaignRuns) -> pd.DataFrame:
-    """One row per campaign x series x point: status and every metric of the graded response."""
+    """One row per campaign x series x point: status, the graded window (s after the step) and every
+    metric of the response over it (``graded_window_s``)."""
     rows = []
     for name in names:
-        for series in CAMPAIGNS[name].series:
+        campaign = CAMPAIGNS[name]
+        for series in campaign.series:
+            scenario = scenario_by_name(series.scenario)
             for point_name, result in zip(series.points, runs.results[series.key()]):
+                window = graded_window_s(campaign, scenario, result.metadata["duration_s"])
                 rows.append({"campaign": name, "series": series.label, "controller": series.controller,
                              "scenario": series.scenario, "point": point_name, "status": result.status,
-                             **result.metrics})
+                             "window_s": window[1] - window[0],
+                             **result_metrics(result.data, scenario, result.metadata["duration_s"], window)})
     return pd.DataFrame(rows)
 
 

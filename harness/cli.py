@@ -69,13 +69,14 @@ def _json_safe(value):
 
 
 def cmd_points(args) -> int:
-    from harness.flight_points import THESIS_POINTS, named_points
+    from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, named_points
 
     points = named_points()
     if args.json:
         print(json.dumps({
             name: {"mach": p.mach, "altitude_ft": p.altitude_ft,
-                   "source": "thesis Table 7.3" if name in THESIS_POINTS else "NASA CR-2144 Table IX-3"}
+                   "source": "thesis Table 7.3" if name in THESIS_POINTS else
+                   "thesis sections 8.2.2-8.2.3" if name in CHAPTER_8_POINTS else "NASA CR-2144 Table IX-3"}
             for name, p in points.items()
         }, indent=2))
         return 0
@@ -92,13 +93,14 @@ def make_backend(args):
     if args.turbulence not in (None, "moderate"):
         raise HarnessError(f"Turbulence '{args.turbulence}' is not available; accepted: moderate.")
     if args.backend == "native":
+        from harness.equations import DEFAULT_EQUATIONS
         from harness.native import NativeBackend
         from harness.turbulence import DrydenTurbulence
 
         if args.aircraft_root is not None:
             raise HarnessError("--aircraft-root applies to the jsbsim backend only.")
         turbulence = DrydenTurbulence(args.turbulence, args.seed) if args.turbulence else None
-        return NativeBackend(dt_s=args.dt_s, equations=args.equations or "thesis",
+        return NativeBackend(dt_s=args.dt_s, equations=args.equations or DEFAULT_EQUATIONS,
                              rudder_variant=args.rudder_variant or "thesis", turbulence=turbulence)
     from harness.jsbsim_backend import JSBSimBackend
 
@@ -218,11 +220,11 @@ def _write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
 
 def cmd_crosscheck(args) -> int:
     from controllers import make_controller
+    from harness.campaigns import points_of
     from harness.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, crosscheck
-    from harness.flight_points import point_by_name
     from harness.scenarios import scenario_by_name
 
-    points = [point_by_name(name) for name in (args.point or DEFAULT_POINTS)]
+    points = points_of(args.point or DEFAULT_POINTS)
     if args.controller is None:
         # the default: the open-loop doublets (or the scenarios given), then the closed-loop cases
         plan = [("none", args.scenario or list(DEFAULT_SCENARIOS))]
@@ -346,7 +348,8 @@ def cmd_assess(args) -> int:
         from harness.native import NativeBackend
         from harness.turbulence import DrydenTurbulence
 
-        return NativeBackend(dt_s=args.dt_s, turbulence=DrydenTurbulence("moderate", seed) if turbulent else None)
+        return NativeBackend(dt_s=args.dt_s, equations=args.equations,
+                             turbulence=DrydenTurbulence("moderate", seed) if turbulent else None)
 
     def jsbsim(turbulent: bool, seed: int):
         from harness.jsbsim_backend import JSBSimBackend
@@ -397,7 +400,7 @@ def cmd_sweep(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from harness.equations import EQUATION_VARIANTS
+    from harness.equations import DEFAULT_EQUATIONS, EQUATION_VARIANTS
     from harness.native import DEFAULT_DT_S
 
     parser = _Parser(prog="b747-harness", description="Evaluation harness for nonlinear flight control of the B747.")
@@ -419,8 +422,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--scenario-param", action="append", default=[], metavar="NAME=VALUE",
                      help="scenario parameter, e.g. amplitude_deg_s=2 (repeatable)")
     run.add_argument("--equations", default=None, choices=EQUATION_VARIANTS,
-                     help="native only: gravity and Euler kinematics, thesis small-angle (6.21)-(6.22) or full "
-                          "(default thesis)")
+                     help="native only: gravity and Euler kinematics, full (default; CR-2144's modes, what JSBSim "
+                          "computes) or thesis, the small-angle (6.21)-(6.22) as printed")
     run.add_argument("--rudder-variant", default=None, choices=("thesis", "ferreres1999"),
                      help="native only: rudder actuator numerator, thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
     run.add_argument("--aircraft-root", default=None, metavar="DIR",
@@ -445,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     assess.add_argument("--out", default="assessment", help="report folder (default ./assessment)")
     assess.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
     assess.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
+    assess.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
+                        help=f"the native plant's equations (default {DEFAULT_EQUATIONS}; thesis: (6.21)-(6.22) as "
+                             "printed); with --backend jsbsim, those of the native comparison")
     assess.add_argument("--quiet", action="store_true", help="no progress bar")
     assess.set_defaults(func=cmd_assess)
 
@@ -460,8 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.set_defaults(func=cmd_sweep)
 
     check = sub.add_parser("crosscheck", help="run the same cases on the native and JSBSim backends and compare them")
-    check.add_argument("--point", nargs="+", action="extend", metavar="NAME",
-                       help="flight points (default climb cruise descent approach)")
+    check.add_argument("--point", nargs="+", action="extend", metavar="NAME|MACH/ALTITUDE_FT",
+                       help="flight points, named or MACH/ALTITUDE_FT (default climb cruise descent approach)")
     check.add_argument("--scenario", nargs="+", action="extend", metavar="NAME",
                        help="scenarios (default elevator-doublet aileron-doublet rudder-doublet)")
     check.add_argument("--controller", default=None,
@@ -492,7 +498,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
     _add_point_options(linear, None)
-    linear.add_argument("--equations", default="thesis", choices=EQUATION_VARIANTS, help="equation variant")
+    linear.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
+                        help=f"equation variant (default {DEFAULT_EQUATIONS})")
     linear.add_argument("--json", action="store_true", help="print one JSON object")
     linear.set_defaults(func=cmd_linear)
     return parser

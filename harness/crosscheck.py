@@ -38,7 +38,7 @@ TOLERANCES = {
     "u_fps": SignalTolerance(1.0, 0.05),
     "alpha_rad": SignalTolerance(1.5, 1e-4),
     "altitude_ft": SignalTolerance(0.5, 1.0),
-    "mach": SignalTolerance(0.5, 1e-4),
+    "mach": SignalTolerance(0.5, 5e-4),  # a Mach change below 5e-4 (0.3 kt) is not an excitation
     "p_rad_s": SignalTolerance(1.5, 1e-4),
     "r_rad_s": SignalTolerance(1.5, 1e-4),
     "phi_rad": SignalTolerance(1.0, 1e-4),
@@ -50,14 +50,13 @@ TOLERANCES = {
 }
 SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
 # In a closed loop the controller sees JSBSim's state one frame late: the extra frame of latency inside
-# the loop (which the open-loop cases do not have) widens the rates' and the surfaces' differences.
-# Surfaces stay unshifted: the command steps reach both at once, and only the feedback part lags.
+# the loop (which the open-loop cases do not have) widens the rates' and the surfaces' differences, to at
+# most about 1.6 % measured (README); rates, attitudes and surfaces are held to 2 % at most. Surfaces stay
+# unshifted: the command steps reach both at once, and only the feedback part lags.
 CLOSED_LOOP_TOLERANCES = {
     **TOLERANCES,
-    "q_rad_s": SignalTolerance(3.0, 1e-4),
-    "p_rad_s": SignalTolerance(3.0, 1e-4),
-    "r_rad_s": SignalTolerance(3.0, 1e-4),
-    **{name: SignalTolerance(2.0, 1e-5) for name in ("elevator_rad", "aileron_rad", "rudder_rad")},
+    **{name: SignalTolerance(2.0, 1e-4) for name in ("q_rad_s", "p_rad_s", "r_rad_s")},
+    **{name: SignalTolerance(2.0, 1e-5) for name in SURFACE_SIGNALS},
 }
 # closed-loop cases of the default cross-check: (controller, scenario)
 DEFAULT_CLOSED_LOOP = (("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"))
@@ -121,7 +120,7 @@ def crosscheck(points: Sequence[FlightPoint], scenarios: Sequence[str], controll
     cases, runs = [], {}
     for scenario_name in scenarios:
         scenario = scenario_by_name(scenario_name)
-        native = simulate(NativeBackend(dt_s=dt_s, equations="full"), make_controller(controller_name), scenario,
+        native = simulate(NativeBackend(dt_s=dt_s), make_controller(controller_name), scenario,
                           points, duration_s)
         jsbsim = simulate(JSBSimBackend(dt_s=dt_s, aircraft_root_dir=aircraft_root_dir),
                           make_controller(controller_name), scenario, points, duration_s)

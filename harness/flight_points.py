@@ -20,6 +20,10 @@ THESIS_POINTS = {
     "approach": (0.25, 8000.0),
 }
 
+# Thesis chapter 8's cruise (sections 8.2.2 and 8.2.3: "cruise point, Mach number 0.85 and Altitude
+# 40000ft"), where its SMC laws are designed and first flown; not Table 7.3's cruise.
+CHAPTER_8_POINTS = {"cruise-ch8": (0.85, 40000.0)}
+
 
 @dataclass(frozen=True)
 class FlightPoint:
@@ -33,8 +37,8 @@ class FlightPoint:
 
 
 def named_points() -> dict[str, FlightPoint]:
-    """The thesis's four points (Table 7.3) followed by the ten CR-2144 conditions FC1..FC10."""
-    points = {name: FlightPoint(m, h, name) for name, (m, h) in THESIS_POINTS.items()}
+    """The thesis's four points (Table 7.3), chapter 8's cruise, then the ten CR-2144 conditions FC1..FC10."""
+    points = {name: FlightPoint(m, h, name) for name, (m, h) in {**THESIS_POINTS, **CHAPTER_8_POINTS}.items()}
     for name, row in load_conditions().iterrows():
         points[name] = FlightPoint(float(row["mach"]), float(row["altitude_ft"]), name)
     return points

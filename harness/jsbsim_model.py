@@ -305,7 +305,7 @@ def fcs_xml(rudder_variant: str = "thesis") -> str:
 <system name="b747-fcs">
 {declarations}  <channel name="rudder-limit">
     <fcs_function name="{RUDDER_LIMIT_PROPERTY}">
-      <description>PLACEHOLDER schedule (rudder_limit_schedule.csv): limit on calibrated airspeed</description>
+      <description>SECONDARY-SOURCED schedule (rudder_limit_schedule.csv): limit on calibrated airspeed</description>
       <function>
         <table>
           <independentVar lookup="row">velocities/vc-kts</independentVar>

@@ -58,14 +58,14 @@ def test_thesis_vs_ours(report):
 def test_campaign_histories_are_tidy():
     runs = run_campaigns(["smc-p-term"], lambda turbulent, seed: NativeBackend())
     frame = histories(["smc-p-term"], runs)
-    assert set(frame["series"]) == {"SMC", "P-SMC"} and set(frame["point"]) == {"cruise"}
+    assert set(frame["series"]) == {"SMC", "P-SMC"} and set(frame["point"]) == {"cruise-ch8"}
     assert {"time_s", "q_rad_s", "elevator_rad"} <= set(frame.columns)
 
 
 def test_every_campaign_names_its_figures_and_unknown_names_are_refused(capsys, tmp_path):
     assert all(c.figures and c.series for c in CAMPAIGNS.values())
     assert main(["assess", "--campaign", "fig-7.6", "--out", str(tmp_path)]) == 2
-    assert "Unknown campaign 'fig-7.6'; known campaigns: ndi-desired-dynamics" in capsys.readouterr().err
+    assert "Unknown campaign 'fig-7.6'; known campaigns: ndi-no-outer-loop, ndi-desired-dynamics" in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -75,3 +75,45 @@ def test_assessment_on_jsbsim_lists_disagreements(tmp_path):
     disagreements = pd.read_csv(tmp_path / "disagreements.csv")
     assert list(disagreements.columns) == ["campaign", "series", "point", "metric", "jsbsim", "native"]
     assert "Where JSBSim and the native plant disagree" in (tmp_path / "report.md").read_text()
+
+
+def _assert_no_undefined_pass(metrics: pd.DataFrame) -> None:
+    """A Table 7.2 pass needs a steady state and every item evaluated (peak time: or no distinct peak)."""
+    passed = metrics[metrics["t72_pass"].astype(bool)]
+    assert passed["settled"].astype(bool).all()
+    for column in ("delay_time_ss_s", "rise_time_ss_s", "settling_time_5pct_ss_s", "overshoot_ss_pct"):
+        assert passed[column].notna().all(), column
+    no_peak = passed["peak_time_ss_s"].isna()
+    assert (passed.loc[no_peak, "overshoot_ss_pct"] <= 5.0).all()
+    failed = metrics[~metrics["t72_pass"].astype(bool)]
+    assert (failed["t72_reason"].fillna("") != "").all()
+
+
+def test_verdicts_need_every_criterion(report):
+    metrics = pd.read_csv(report / "metrics.csv")
+    _assert_no_undefined_pass(metrics)
+    assert {"sse_pass", "civil_pass", "t72_reason", "window_s"} <= set(metrics.columns)
+    steps = metrics[metrics["scenario"] == "q-step"]
+    assert (steps["window_s"] == 10.0).all() and steps["long_window_s"].eq(29.0).all()
+    page = (report / "report.md").read_text()
+    assert "How the verdicts are defined" in page and "full equations" in page and "cruise-ch8" in page
+
+
+@pytest.mark.slow
+def test_the_full_assessment_keeps_its_definitions(tmp_path):
+    """The whole assessment: no verdict on an undefined criterion, no drifting run passing Table 7.2 over
+    the whole run, and every claim of chapters 7-9 tabled with a reason where ours differs."""
+    assert main(["assess", "--out", str(tmp_path), "--quiet"]) == 0
+    metrics = pd.read_csv(tmp_path / "metrics.csv")
+    _assert_no_undefined_pass(metrics)
+    long = metrics[metrics["long_t72_pass"].notna()]
+    assert not (long["long_t72_pass"].astype(bool) & ~long["long_settled"].astype(bool)).any()
+    claims = pd.read_csv(tmp_path / "thesis_vs_ours.csv", keep_default_na=False)
+    assert len(claims) >= 48
+    sections = set(claims["thesis_section"])
+    for section in ("9.6.1", "9.6.2, Fig. 9.14", "9.4, Fig. 9.5", "8.2.2, Fig. 8.1", "8.2.2, Fig. 8.4",
+                    "8.2.5, Fig. 8.18", "9.5, Fig. C.1", "7.7, Fig. 7.14", "7.7, Fig. 7.15", "7.3, Fig. 7.3"):
+        assert section in sections, section
+    assert (claims.loc[claims["difference"] == "not kept", "reason"] != "").all()
+    assert not any("rise time about 1 s" in c and s == "9.6.1" for c, s in zip(claims["claim"],
+                                                                             claims["thesis_section"]))

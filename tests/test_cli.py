@@ -34,9 +34,12 @@ def test_run_json_writes_csv_and_plot(capsys, tmp_path):
     assert code == 0
     summary = json.loads(out)
     assert summary["status"] == "ok"
+    # the tracking metrics (against the demand), then Table 7.2's (against the steady state)
     assert set(summary["metrics"]) == {"delay_time_s", "rise_time_s", "peak_time_s", "settling_time_5pct_s",
                                        "settling_time_2pct_s", "overshoot_pct", "steady_state_error_pct",
-                                       "control_activity_pct"}
+                                       "control_activity_pct", "settled", "final_value_ratio", "delay_time_ss_s",
+                                       "rise_time_ss_s", "peak_time_ss_s", "settling_time_5pct_ss_s",
+                                       "overshoot_ss_pct"}
     data = pd.read_csv(summary["csv"])
     assert data["time_s"].iloc[-1] == pytest.approx(3.0)
     assert {"q_cmd_rad_s", "q_rad_s", "mach", "elevator_rad"} <= set(data.columns)
@@ -67,7 +70,7 @@ def test_linear_json_contract(capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["run", "--point", "cruze"], "Unknown flight point 'cruze'; known points: climb, cruise, descent, approach, FC1"),
+    (["run", "--point", "cruze"], "Unknown flight point 'cruze'; known points: climb, cruise, descent, approach, cruise-ch8, FC1"),
     (["run", "--scenario", "q-stp"], "Unknown scenario 'q-stp'; known scenarios: trim-hold"),
     (["run", "--controller", "ndi"], "Unknown controller 'ndi'; known controllers: none"),
     (["run", "--backend", "xplane"], "Unknown backend 'xplane'; known backends: native"),

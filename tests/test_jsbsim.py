@@ -134,9 +134,20 @@ def test_crosscheck_passes_at_the_four_points():
             assert by_case[(point, "elevator-doublet")][name]["pct_diff"] < 2.5
 
 
+def test_closed_loop_tolerances_are_at_most_2_percent():
+    from harness.crosscheck import CLOSED_LOOP_TOLERANCES
+
+    held = ("q_rad_s", "p_rad_s", "r_rad_s", "theta_rad", "phi_rad", "elevator_rad", "aileron_rad", "rudder_rad")
+    assert all(CLOSED_LOOP_TOLERANCES[name].pct <= 2.0 for name in held)
+
+
 @pytest.mark.slow
-def test_closed_loop_crosscheck_passes_at_the_four_points():
-    points = [point_by_name(n) for n in DEFAULT_POINTS]
+@pytest.mark.parametrize("points", [DEFAULT_POINTS, ("0.6/12000", "0.82/33000", "FC6")],
+                         ids=["four-points", "points-in-no-list"])
+def test_closed_loop_crosscheck_passes(points):
+    from harness.campaigns import points_of
+
+    points = points_of(points)
     for controller, scenario in DEFAULT_CLOSED_LOOP:
         cases, _ = crosscheck(points, [scenario], controller)
         failures = [(c["point"], name, round(v["pct_diff"], 3))

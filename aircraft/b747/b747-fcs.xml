@@ -9,15 +9,15 @@
   <property value="0">fcs/rudder-cmd-rad</property>
   <channel name="rudder-limit">
     <fcs_function name="fcs/rudder-limit-rad">
-      <description>PLACEHOLDER schedule (rudder_limit_schedule.csv): limit on calibrated airspeed</description>
+      <description>SECONDARY-SOURCED schedule (rudder_limit_schedule.csv): limit on calibrated airspeed</description>
       <function>
         <table>
           <independentVar lookup="row">velocities/vc-kts</independentVar>
           <tableData>
             0.0 0.5235987755982988
             160.0 0.5235987755982988
-            350.0 0.17453292519943295
-            500.0 0.17453292519943295
+            350.0 0.08726646259971647
+            500.0 0.08726646259971647
           </tableData>
         </table>
       </function>
