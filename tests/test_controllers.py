@@ -288,7 +288,12 @@ def test_every_controller_runs_at_the_four_points(name, thesis_points):
     scenarios = ("p-step", "r-step") if name in LATERAL else ("q-step",)
     for scenario in scenarios:
         results = simulate(NativeBackend(), make_controller(name), scenario_by_name(scenario), thesis_points, 20.0)
-        if name in DIVERGE_AT_THE_FOUR_POINTS:
+        if name == "ndi-inversion":
+            # the inversion alone integrates the command with no feedback (thesis Figs 7.3-7.5): it departs
+            # where the plant leaves its design point, and every stop says why
+            assert all(r.status == "ok" or "beyond the physical bound" in r.stop["reason"] for r in results)
+            assert any(r.status == "diverged" for r in results)
+        elif name in DIVERGE_AT_THE_FOUR_POINTS:
             # designed on FC8's reduced [w q] model, its integral gain (199.6) is too much for the
             # plant with its actuators away from FC8: it diverges, with the reason stated
             assert all(r.status == "diverged" and "beyond the physical bound" in r.stop["reason"] for r in results)

@@ -7,6 +7,7 @@ from harness.actuators import Surfaces
 from harness.aircraft_data import ScheduleTable, default_schedule
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, point_by_name, reference_condition
+from harness.equations import DEFAULT_EQUATIONS
 from harness.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
@@ -38,7 +39,8 @@ def test_reference_condition_is_body_axis_trim():
     assert ref.mass_slug * 32.174 == pytest.approx(636636.0, rel=1e-4)
 
 
-def _run(points, scenario="elevator-doublet", equations="thesis", duration_s=20.0, controller="none", **kw):
+def _run(points, scenario="elevator-doublet", equations=DEFAULT_EQUATIONS, duration_s=20.0, controller="none",
+         **kw):
     return simulate(NativeBackend(equations=equations, **kw), make_controller(controller),
                     scenario_by_name(scenario), points, duration_s=duration_s)
 
