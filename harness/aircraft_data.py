@@ -42,7 +42,7 @@ TABLE_QUANTITIES = DERIVATIVES + CONDITION_QUANTITIES
 
 _DERIVATIVE_COLUMNS = tuple(
     c for c in DERIVATIVES if c not in ("Yda", "Ydr")
-) + ("Ydr_star", "tas_fps")
+) + ("Ydr_star", "tas_fps", "altitude_ft", "mach")
 _CONDITION_COLUMNS = ("altitude_ft", "mach", "alpha_trim_deg", "weight_lb",
                       "Ix_slugft2", "Iy_slugft2", "Iz_slugft2", "Ixz_slugft2")
 # Columns where a blank cell means "printed as zero or not given": Yda_star is printed 0 at every
@@ -70,13 +70,23 @@ def aircraft_dir() -> Path:
     return aircraft_root() / "aircraft" / AIRCRAFT_NAME
 
 
-def read_table(path: Path, required: tuple[str, ...], blank_means_zero: tuple[str, ...] = ()) -> pd.DataFrame:
-    """Read one of the aircraft CSVs, refusing a missing column or a non-numeric or blank cell."""
+def _read_csv(path: Path) -> pd.DataFrame:
+    """One aircraft CSV as text cells (comment lines start with #); unreadable files in one sentence."""
     try:
-        frame = pd.read_csv(path, comment="#", dtype=str, keep_default_na=False)
+        return pd.read_csv(path, comment="#", dtype=str, keep_default_na=False, encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise HarnessError(f"Aircraft data file {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8.") from None
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise HarnessError(f"Cannot read aircraft data file {path}: {exc}.") from None
+
+
+def read_table(path: Path, required: tuple[str, ...], blank_means_zero: tuple[str, ...] = ()) -> pd.DataFrame:
+    """Read one of the aircraft CSVs, refusing a missing column or a non-numeric or blank cell."""
+    frame = _read_csv(path)
     row_names = frame["id"] if "id" in frame.columns else pd.Series(frame.index + 1).astype(str)
+    if row_names.duplicated().any():
+        raise HarnessError(f"Aircraft data file {path} has two rows for '{row_names[row_names.duplicated()].iloc[0]}'; "
+                           "give each flight condition once.")
     for column in required + blank_means_zero:
         if column not in frame.columns:
             raise HarnessError(f"Aircraft data file {path} has no column '{column}'.")
@@ -86,12 +96,12 @@ def read_table(path: Path, required: tuple[str, ...], blank_means_zero: tuple[st
         if column in blank_means_zero:
             text = text.replace("", "0")
         values = pd.to_numeric(text, errors="coerce")
-        bad = values.isna()
+        bad = values.isna() | ~np.isfinite(values.fillna(0.0).astype(float))
         if bad.any():
             row = bad.to_numpy().nonzero()[0][0]
             raise HarnessError(
                 f"Aircraft data file {path}, column '{column}', row '{row_names.iloc[row]}': "
-                f"'{frame[column].iloc[row]}' is not a number."
+                f"'{frame[column].iloc[row]}' is not a finite number."
             )
         numeric[column] = values.astype(float)
     numeric.index = row_names
@@ -107,7 +117,17 @@ def load_conditions(directory: Path | None = None) -> pd.DataFrame:
         raise HarnessError(
             f"{directory / 'flight_conditions.csv'} and {directory / 'derivatives.csv'} list different conditions."
         )
-    frame = derivatives.copy()
+    for column in ("altitude_ft", "mach"):
+        if not np.allclose(derivatives[column], conditions[column]):
+            row = derivatives.index[~np.isclose(derivatives[column], conditions[column])][0]
+            raise HarnessError(f"{directory / 'derivatives.csv'} gives {column} {derivatives.loc[row, column]:g} for "
+                               f"'{row}', flight_conditions.csv {conditions.loc[row, column]:g}; they must agree.")
+    at = conditions[["mach", "altitude_ft"]]
+    if at.duplicated().any():
+        row = at.index[at.duplicated()][0]
+        raise HarnessError(f"{directory / 'flight_conditions.csv'} puts '{row}' at the Mach and altitude of another "
+                           "condition; give each (Mach, altitude) once.")
+    frame = derivatives.drop(columns=["altitude_ft", "mach"])
     frame["Ydr"] = frame["Ydr_star"] * frame["tas_fps"]
     frame["Yda"] = frame["Yda_star"] * frame["tas_fps"]
     frame["alpha_trim_rad"] = conditions["alpha_trim_deg"] * RAD_PER_DEG
@@ -196,10 +216,7 @@ def default_schedule() -> ScheduleTable:
 def read_actuators(directory: Path | None = None) -> pd.DataFrame:
     """Actuator transfer functions and limits (aircraft/b747/actuators.csv), indexed by (surface, variant)."""
     path = (aircraft_dir() if directory is None else directory) / "actuators.csv"
-    try:
-        frame = pd.read_csv(path, comment="#", dtype=str, keep_default_na=False)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise HarnessError(f"Cannot read aircraft data file {path}: {exc}.") from None
+    frame = _read_csv(path)
     for column in ("surface", "variant", "numerator", "denominator", "rate_limit_deg_s", "position_limit_deg"):
         if column not in frame.columns:
             raise HarnessError(f"Aircraft data file {path} has no column '{column}'.")

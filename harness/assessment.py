@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import re
 from pathlib import Path
 from typing import Callable
 
@@ -355,6 +356,12 @@ def disagreements(graded: pd.DataFrame, native: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=[*keys, "metric", "jsbsim", "native"])
 
 
+def file_stem(name: str) -> str:
+    """A campaign name as a file name that works on every system: an outside controller's campaign
+    ('outside:path/to/file.py:Class') keeps only letters, digits, '.', '_' and '-'."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "campaign"
+
+
 def markdown_table(frame: pd.DataFrame, index: bool = False) -> str:
     """A GitHub-style Markdown table (pandas' to_markdown needs an extra package)."""
     frame = frame.reset_index() if index else frame
@@ -392,12 +399,13 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     figures = {}
     for name in names:
         campaign = CAMPAIGNS[name]
-        figures[name] = [campaign_figure(name, runs, out / f"{name}.png")]
+        stem = file_stem(name)
+        figures[name] = [campaign_figure(name, runs, out / f"{stem}.png")]
         if campaign.extra_signal:
-            figures[name].append(campaign_figure(name, runs, out / f"{name}_{campaign.extra_signal}.png",
+            figures[name].append(campaign_figure(name, runs, out / f"{stem}_{campaign.extra_signal}.png",
                                                  campaign.extra_signal, campaign.extra_truth))
         if name == "best-of-each":
-            figures[name].append(cstar_figure(runs, name, out / f"{name}_cstar.png"))
+            figures[name].append(cstar_figure(runs, name, out / f"{stem}_cstar.png"))
     summary = summary_table(graded)
     shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
              "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",

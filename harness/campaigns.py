@@ -25,6 +25,7 @@ from typing import Callable
 import pandas as pd
 
 from controllers import make_controller
+from controllers.base import Controller
 from harness.disturbance import add_true_disturbance
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, point_at, point_by_name
@@ -188,13 +189,47 @@ class CampaignRuns:
     results: dict[tuple, list[Result]] = field(default_factory=dict)
 
 
-def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result]:
-    controller = make_controller(series.controller, dict(series.params))
-    backend = make_backend(series.turbulence, seed)
+SERIES_GRACE_S = 30.0  # wall time past its cases' limits after which an outside controller's process is killed
+
+
+def _simulate_series(backend, controller, series: Series, seed: int) -> list[Result]:
     results = simulate(backend, controller, scenario_by_name(series.scenario), points_of(series.points),
                        seed=seed if series.turbulence else None, time_limit_s=CASE_TIME_LIMIT_S * len(series.points))
     for result in results:
         add_true_disturbance(result, controller)
+    return results
+
+
+class _ProcessEnded(Controller):
+    """Stands in for an outside controller whose process ended: it stops every case at the first step."""
+
+    def __init__(self, controller: Controller, reason: str):
+        super().__init__()
+        self.name, self.params, self.reason = controller.name, controller.params, reason
+
+    def update(self, t_s, state, command):
+        raise RuntimeError(self.reason)
+
+
+def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result]:
+    """One series' cases as one batch; an outside controller runs in a child process (harness.containment),
+    and if that process dies its cases stop at once as controller-error, saying how it ended."""
+    from controllers import BUILTIN_CONTROLLERS
+    from harness.containment import run_contained
+
+    controller = make_controller(series.controller, dict(series.params))
+    backend = make_backend(series.turbulence, seed)
+    if series.controller in BUILTIN_CONTROLLERS:
+        return _simulate_series(backend, controller, series, seed)
+    outcome = run_contained(_simulate_series, (backend, controller, series, seed),
+                            time_limit_s=CASE_TIME_LIMIT_S * len(series.points) + SERIES_GRACE_S)
+    if not outcome.died:
+        if outcome.failure is not None:
+            raise HarnessError(f"Controller '{series.controller}' failed its series: {outcome.failure}.")
+        return outcome.value
+    results = _simulate_series(backend, _ProcessEnded(controller, outcome.failure), series, seed)
+    for result in results:
+        result.stop["reason"] = f"controller '{controller.name}': {outcome.failure}"
     return results
 
 

@@ -6,6 +6,7 @@ Every bad input ends in one sentence on stderr and exit status 2, never a traceb
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import sys
@@ -114,8 +115,16 @@ def make_backend(args):
                          turbulence_seed=args.seed if args.turbulence else None)
 
 
+def _check_seed(seed: int) -> None:
+    if not 0 <= seed < 2**32:
+        raise HarnessError(f"--seed {seed} is not accepted; give a whole number from 0 to {2**32 - 1}.")
+
+
+RUN_GRACE_S = 10.0  # wall time past --time-limit-s after which an outside controller's process is killed
+
+
 def cmd_run(args) -> int:
-    from controllers import make_controller
+    from controllers import BUILTIN_CONTROLLERS, make_controller
     from harness.disturbance import add_true_disturbance
     from harness.plotting import plot_result
     from harness.runner import simulate
@@ -124,9 +133,23 @@ def cmd_run(args) -> int:
     point = _resolve_point(args)
     scenario = scenario_by_name(args.scenario, parse_assignments(args.scenario_param, "--scenario-param"))
     controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
+    _check_seed(args.seed)
+    if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
+        raise HarnessError(f"--time-limit-s {args.time_limit_s:g} is not accepted; give a finite number of seconds "
+                           "above 0.")
     backend = make_backend(args)
-    result = simulate(backend, controller, scenario, [point], args.duration_s,
-                      seed=args.seed if args.turbulence else None, time_limit_s=args.time_limit_s)[0]
+    run = functools.partial(simulate, backend, controller, scenario, [point], args.duration_s,
+                            seed=args.seed if args.turbulence else None, time_limit_s=args.time_limit_s)
+    if args.controller in BUILTIN_CONTROLLERS:
+        result = run()[0]
+    else:  # outside code runs in a child process: nothing it does can take the harness down
+        from harness.containment import run_contained
+
+        outcome = run_contained(run, time_limit_s=args.time_limit_s + RUN_GRACE_S)
+        if outcome.failure is not None:
+            raise HarnessError(f"Controller '{args.controller}' stopped the run: {outcome.failure}; nothing was "
+                               "written.")
+        result = outcome.value[0]
     add_true_disturbance(result, controller)
 
     out = Path(args.out)
@@ -343,6 +366,7 @@ def cmd_assess(args) -> int:
         raise HarnessError(f"Unknown campaign '{unknown[0]}'; known campaigns: {', '.join(CAMPAIGNS)}.")
     if args.backend not in BACKENDS:
         raise HarnessError(f"Unknown backend '{args.backend}'; known backends: {', '.join(BACKENDS)}.")
+    _check_seed(args.seed)
 
     def native(turbulent: bool, seed: int):
         from harness.native import NativeBackend
@@ -505,17 +529,33 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM stops a command as Ctrl-C does: what is finished stays stored
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    import threading
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         return args.func(args)
     except HarnessError as exc:
         print(f"b747-harness: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\nb747-harness: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # output piped into a reader that stopped early, e.g. head
         sys.stderr.close()
         return 0
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -99,6 +99,13 @@ def validate_aircraft_root(root: Path) -> Path:
     aircraft_file = root / "aircraft" / AIRCRAFT_NAME / f"{AIRCRAFT_NAME}.xml"
     if not aircraft_file.is_file():
         raise HarnessError(f"No JSBSim aircraft at {aircraft_file}; --aircraft-root must hold aircraft/{AIRCRAFT_NAME}/{AIRCRAFT_NAME}.xml.")
+    from harness.scripted import refuse_entities
+
+    for path in aircraft_file.parent.glob("*.xml"):
+        try:
+            refuse_entities(path, path.read_text(encoding="utf-8", errors="replace"))
+        except OSError as exc:
+            raise HarnessError(f"Cannot read the aircraft file {path}: {exc.strerror}.") from None
     newest = max(p.stat().st_mtime_ns for p in aircraft_file.parent.glob("*.xml"))
     _validate(str(root), str(aircraft_file), newest)
     return root

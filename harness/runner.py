@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from controllers.base import Controller
+from harness import containment
 from harness.actuators import Surfaces, actuator_specs
 from harness.aircraft_data import default_schedule
 from harness.backend import Backend
@@ -46,6 +47,7 @@ DIVERGENCE_BOUNDS = {
     "altitude_ft": (-1000.0, 100000.0),
 }
 MAX_DURATION_S = 3600.0
+MAX_RECORD_BYTES = 4 * 2**30  # the time histories one simulate call may hold
 
 
 @dataclass
@@ -78,6 +80,17 @@ def package_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             versions[package] = "not installed"
     return versions
+
+
+def check_work(n_steps: int, n_fields: int, n_cases: int) -> None:
+    """Refuse a run whose recorded time histories would not fit in memory, before any work."""
+    needed = (n_steps + 1) * n_fields * n_cases * 8
+    if needed > MAX_RECORD_BYTES:
+        raise HarnessError(
+            f"The run would record {needed / 2**30:,.1f} GiB ({n_steps + 1:,} samples x {n_fields} signals x "
+            f"{n_cases:,} cases); the limit is {MAX_RECORD_BYTES / 2**30:g} GiB: use a longer step, a shorter "
+            "duration or fewer cases at once (a sweep's batch_size)."
+        )
 
 
 def check_duration(duration_s: float) -> None:
@@ -145,6 +158,7 @@ def simulate(
     n_cases = state.n_cases
     n_steps = int(round(duration_s / dt))
     recorded = _recorded_fields(fields, scenario)
+    check_work(n_steps, len(recorded), n_cases)
     rows = np.array([STATE_INDEX[name] for name in recorded])
     record = np.full((n_steps + 1, len(recorded), n_cases), np.nan)
     commands = {name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS}
@@ -187,8 +201,13 @@ def simulate(
                         signals[signal_name][k] = value
                 except _Timeout:
                     raise
-                except Exception as exc:  # a plug-in's failure stops its cases, not the harness
+                except (Exception, SystemExit) as exc:  # a plug-in's failure stops its cases, not the harness
                     stop_all(k, "controller-error", f"controller '{name}' raised {type(exc).__name__} in update: {exc}")
+                    break
+                except KeyboardInterrupt as exc:
+                    if not containment.CONTAINED:  # Ctrl-C at the terminal: the user's, not the controller's
+                        raise
+                    stop_all(k, "controller-error", f"controller '{name}' raised {type(exc).__name__} in update")
                     break
                 try:
                     surfaces = Surfaces(*surfaces).for_cases(n_cases)

@@ -38,17 +38,83 @@ class ReplayController(Controller):
         return Surfaces(*(ones * c[k] for c in self._commands))
 
 
+MAX_SCRIPT_DURATION_S = 3600.0
+MAX_SCRIPT_DT_S = 0.1
+
+
+def refuse_entities(path: Path, text: str) -> None:
+    """An XML entity declaration is refused: JSBSim does not expand it and would run with an empty value."""
+    if "<!ENTITY" in text:
+        raise HarnessError(f"{path} declares an XML entity (<!ENTITY ...>), which JSBSim does not expand; write the "
+                           "value in place.")
+
+
+def validate_script(script: Path, out_dir: Path) -> None:
+    """Refuse, before JSBSim sees it, a script that is not well-formed XML, declares an entity, asks for a
+    step that is not in (0, 0.1] s or a run longer than an hour, or names an output outside ``out_dir``."""
+    import xml.etree.ElementTree as ElementTree
+
+    try:
+        text = script.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HarnessError(f"Cannot read the script {script}: {exc}.") from None
+    refuse_entities(script, text)
+    try:
+        tree = ElementTree.fromstring(text)
+    except (ElementTree.ParseError, RecursionError) as exc:
+        raise HarnessError(f"The script {script} is not well-formed XML: {exc}.") from None
+    for run in tree.iter("run"):
+        try:
+            start, end, dt = (float(run.get(name, default)) for name, default in
+                              (("start", "0"), ("end", "nan"), ("dt", "nan")))
+        except ValueError:
+            raise HarnessError(f"The script {script} gives a <run> start, end or dt that is not a number.") from None
+        if not 0.0 < dt <= MAX_SCRIPT_DT_S:
+            raise HarnessError(f"The script {script} asks for dt = {dt:g} s; accepted: above 0 and at most "
+                               f"{MAX_SCRIPT_DT_S:g} s.")
+        if not 0.0 < end - start <= MAX_SCRIPT_DURATION_S:
+            raise HarnessError(f"The script {script} runs from {start:g} to {end:g} s; accepted: a run of more than 0 "
+                               f"and at most {MAX_SCRIPT_DURATION_S:g} s.")
+    root = out_dir.resolve()
+    for output in tree.iter("output"):
+        name = output.get("name", "")
+        if name and root not in (root / name).resolve().parents:
+            raise HarnessError(f"The script {script} writes its output to '{name}', outside the output folder; give a "
+                               "plain file name.")
+
+
 def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
-    """Run the script in JSBSim (after the aircraft passed the child-process check); its CSV output."""
-    from harness.jsbsim_backend import _quiet_jsbsim, validate_aircraft_root
+    """Run the script in JSBSim in a child process (after the aircraft passed its own child-process check and
+    the script passed validate_script); its CSV output."""
+    from harness.containment import run_contained
+    from harness.jsbsim_backend import validate_aircraft_root
 
     script = Path(script).resolve()
     if not script.is_file():
         raise HarnessError(f"No script file {script}.")
     validate_aircraft_root(root)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    validate_script(script, out_dir)
+    outcome = run_contained(_run_in_jsbsim, (script, root, out_dir), time_limit_s=MAX_SCRIPT_DURATION_S)
+    if outcome.failure is not None:
+        reason = outcome.failure.split(": ", 1)[-1] if outcome.failure.startswith("HarnessError") else outcome.failure
+        raise HarnessError(reason if outcome.failure.startswith("HarnessError") else
+                           f"JSBSim failed running {script}: {reason}.")
+    outputs = sorted(out_dir.glob("*.csv"))
+    if not outputs:
+        raise HarnessError(f"The script {script} wrote no CSV output.")
+    frame = pd.read_csv(outputs[0])
+    missing = [caption for caption, _ in SCRIPT_OUTPUTS if caption not in frame.columns]
+    if missing:
+        raise HarnessError(f"The script's CSV output {outputs[0]} lacks the column '{missing[0]}'.")
+    return frame
+
+
+def _run_in_jsbsim(script: Path, root: Path, out_dir: Path) -> None:
+    from harness.jsbsim_backend import _quiet_jsbsim
+
     jsbsim = _quiet_jsbsim()
     fdm = jsbsim.FGFDMExec(str(root))
-    out_dir.mkdir(parents=True, exist_ok=True)
     fdm.set_output_path(str(out_dir))
     try:
         if not fdm.load_script(str(script)):
@@ -60,14 +126,6 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
         raise HarnessError(f"JSBSim failed running {script}: {exc}") from None
     finally:
         del fdm  # closes the output file
-    outputs = sorted(out_dir.glob("*.csv"))
-    if not outputs:
-        raise HarnessError(f"The script {script} wrote no CSV output.")
-    frame = pd.read_csv(outputs[0])
-    missing = [caption for caption, _ in SCRIPT_OUTPUTS if caption not in frame.columns]
-    if missing:
-        raise HarnessError(f"The script's CSV output {outputs[0]} lacks the column '{missing[0]}'.")
-    return frame
 
 
 def script_result(frame: pd.DataFrame, script: Path) -> Result:

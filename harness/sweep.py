@@ -4,8 +4,9 @@ process pool (the default) or on a Dask cluster, stored as they finish, resumabl
 A work unit is up to ``batch_size`` consecutive cases with the same batch key (same backend,
 controller and parameters, scenario, turbulence). Native units run as one vectorised batch; JSBSim
 units run one FDM per case. The units depend only on the spec, so every executor computes the same
-numbers. A unit whose worker dies is retried once, then its cases are recorded as failed; a unit that
-raises records its cases as failed with the reason; the sweep goes on.
+numbers. Locally each unit runs in a child process of its own (serially too). A unit whose process dies
+is retried once, then its cases are recorded as failed; a unit that raises is run again case by case,
+so that only the cases that fail alone are recorded as failed, each with its reason; the sweep goes on.
 """
 
 from __future__ import annotations
@@ -13,10 +14,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import math
-import multiprocessing
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Iterator
@@ -25,12 +23,14 @@ import numpy as np
 import pandas as pd
 
 from harness.aircraft_data import TABLE_QUANTITIES
+from harness.errors import HarnessError
 from harness.metrics import METRIC_KEYS
 from harness.progress import show
 from harness.sweep_spec import Case, SweepSpec
 from harness.sweep_store import ResultStore
 
 WORKER_LOST = "worker lost twice"
+SCHEDULER_TIMEOUT_S = 10.0
 
 
 def work_units(spec: SweepSpec, skip: set[str] = frozenset()) -> Iterator[tuple[str, list[Case]]]:
@@ -59,12 +59,22 @@ def _record(case: Case, status: str, reason: str | None, metrics: dict) -> dict:
 
 
 def run_unit(cases: list[Case], levels: bool = False, histories: bool = False, time_limit_s: float = 300.0):
-    """Run one work unit: (records, histories or None). Exceptions become failed records."""
+    """Run one work unit: (records, histories or None). A failure is its case's alone: when the batch
+    raises, or a controller fails the whole batch (it raised, or blew the time limit), the failed cases are
+    run again one by one, and only those that fail alone are recorded as failed, each with its own reason."""
     try:
-        return _run_unit(cases, levels, histories, time_limit_s)
+        records, frames = _run_unit(cases, levels, histories, time_limit_s)
     except Exception as exc:  # a controller or backend failure fails this unit's cases, not the sweep
-        reason = f"{type(exc).__name__}: {exc}"
-        return [_record(c, "failed", reason, {}) for c in cases], None
+        if len(cases) == 1:
+            return [_record(cases[0], "failed", f"{type(exc).__name__}: {exc}", {})], None
+        records, frames = [None] * len(cases), [None] * len(cases)
+    if len(cases) > 1:
+        for i, record in enumerate(records):
+            if record is None or record["status"] == "failed":
+                alone, alone_frames = run_unit([cases[i]], levels, histories, time_limit_s)
+                records[i], frames[i] = alone[0], alone_frames
+    kept = [f for f in frames if f is not None] if histories else []
+    return records, (pd.concat(kept, ignore_index=True) if kept else None)
 
 
 def _run_unit(cases, levels, histories, time_limit_s):
@@ -106,11 +116,12 @@ def _run_unit(cases, levels, histories, time_limit_s):
         # a plug-in that raises, returns the wrong shape or blocks fails its case (the runner says how)
         status = "failed" if result.status in ("controller-error", "timeout") else result.status
         records.append(_record(case, status, result.stop["reason"] if result.stop else None, metrics))
+        frame = None
         if histories:
             frame = result.data.copy()
             frame.insert(0, "key", case.key())
-            frames.append(frame)
-    return records, (pd.concat(frames, ignore_index=True) if frames else None)
+        frames.append(frame)
+    return records, frames
 
 
 def _level(case: Case, result) -> int | None:
@@ -150,7 +161,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
               report: Callable = print) -> pd.DataFrame:
     """Run what is missing from the store at ``out`` and return all results."""
     store = ResultStore(out, spec.text)
-    done = store.done_keys(report)
+    expected = {case.key() for case in spec.cases()}
+    done = store.done_keys(expected, report)
     progress = Progress(spec.n_cases, len(done), quiet)
     units = work_units(spec, done)
 
@@ -161,56 +173,52 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
 
     if scheduler is not None:
         _run_dask(units, spec, scheduler, workers, store_unit)
-    elif workers <= 1:
-        for unit_key, cases in units:
-            store_unit(unit_key, run_unit(cases, spec.levels, spec.histories, spec.time_limit_s))
-    else:
-        _run_pool(units, spec, workers, store_unit)
-    return store.results()
+    else:  # serial (one worker) too: nothing a unit's code does can take the sweep down
+        _run_children(units, spec, workers, store_unit)
+    return store.results(expected)
 
 
-def _run_pool(units, spec: SweepSpec, workers: int, store_unit) -> None:
-    """A bounded number of units in flight (an enormous spec streams). When a worker dies every unit in
-    flight is lost with the pool; lost units are then retried one at a time, so that a unit which kills
-    its worker again, alone, is known to be the cause: it is recorded as failed after that second loss."""
+UNIT_GRACE_S = 30.0  # wall time a unit may take beyond its cases' own limits before its process is killed
+
+
+def _run_children(units, spec: SweepSpec, workers: int, store_unit) -> None:
+    """Each unit in a forked child of its own (harness.containment), ``workers`` at a time; an enormous
+    spec streams. A unit whose process dies (os._exit, a signal, the OOM killer) is retried once; dying
+    again it is recorded as failed with how its process ended. A unit that outlives its limit (its cases'
+    limits plus UNIT_GRACE_S: a plug-in that swallowed the in-process time limit) is killed and failed."""
+    from harness.containment import Child, wait_any
+
     losses: dict[str, int] = {}
     retry: list = []
-    # fork: workers start at once and see the controllers registered in this process
-    context = multiprocessing.get_context("fork")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
-    in_flight: dict = {}
+    running: dict[Child, tuple] = {}
     try:
         while True:
-            capacity = 1 if retry else 2 * workers
-            while len(in_flight) < capacity:
+            while len(running) < max(workers, 1):
                 unit = retry.pop(0) if retry else next(units, None)
                 if unit is None:
                     break
-                in_flight[pool.submit(run_unit, unit[1], spec.levels, spec.histories, spec.time_limit_s)] = unit
-            if not in_flight:
+                limit = spec.time_limit_s * len(unit[1]) + UNIT_GRACE_S
+                running[Child(run_unit, (unit[1], spec.levels, spec.histories, spec.time_limit_s), limit)] = unit
+            if not running:
                 return
-            alone = len(in_flight) == 1
-            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
-            lost = []
-            for future in finished:
-                unit = in_flight.pop(future)
-                try:
-                    store_unit(unit[0], future.result())
-                except BrokenProcessPool:
-                    lost.append(unit)
-            if lost:
-                lost += list(in_flight.values())  # the pool took every unit in flight with it
-                in_flight.clear()
-                for unit_key, cases in lost:
-                    losses[unit_key] = losses.get(unit_key, 0) + 1
-                    if alone and losses[unit_key] >= 2:
-                        store_unit(unit_key, ([_record(c, "failed", WORKER_LOST, {}) for c in cases], None))
-                    else:
-                        retry.append((unit_key, cases))
-                pool.shutdown(wait=False, cancel_futures=True)
-                pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+            wait_any(list(running))
+            for child in [c for c in running if c.poll() is not None]:
+                unit_key, cases = running.pop(child)
+                outcome = child.poll()
+                child.kill()
+                if not outcome.died:
+                    store_unit(unit_key, outcome.value if outcome.failure is None else
+                               ([_record(c, "failed", outcome.failure, {}) for c in cases], None))
+                    continue
+                losses[unit_key] = losses.get(unit_key, 0) + 1
+                if outcome.timed_out or losses[unit_key] >= 2:
+                    reason = outcome.failure if outcome.timed_out else f"{WORKER_LOST}: {outcome.failure}"
+                    store_unit(unit_key, ([_record(c, "failed", reason, {}) for c in cases], None))
+                else:
+                    retry.append((unit_key, cases))
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        for child in running:
+            child.kill()
 
 
 def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) -> None:
@@ -218,7 +226,14 @@ def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) 
 
     cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
                            dashboard_address=None) if scheduler == "local" else None
-    client = Client(cluster if cluster is not None else scheduler)
+    try:
+        client = Client(cluster if cluster is not None else scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise HarnessError(f"Cannot reach the Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT_S:g} s "
+                           f"({type(exc).__name__}); give a running scheduler's address (tcp://HOST:PORT) or local."
+                           ) from None
     try:
         in_flight = {}
         queue = as_completed()

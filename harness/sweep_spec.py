@@ -16,6 +16,7 @@ controllers and points). A case carries the drawn values, so it is reproducible 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -114,10 +115,16 @@ class SweepSpec:
         elif self.method == "normal":
             unit = np.clip(rng.normal(0.0, 0.5, len(fractions)), -1.0, 1.0)
         else:
-            strata = np.array([np.random.default_rng([self.seed, 10_000 + d]).permutation(self.samples)[sample]
-                               for d in range(len(fractions))])
+            strata = self._lhs_strata[:, sample]
             unit = 2.0 * (strata + rng.uniform(0.0, 1.0, len(fractions))) / self.samples - 1.0
         return tuple((name, float(1.0 + u * f)) for (name, f), u in zip(self.derivatives, unit))
+
+    @functools.cached_property
+    def _lhs_strata(self) -> np.ndarray:
+        """The Latin hypercube's strata, (dimensions, samples): one seeded permutation per derivative, drawn
+        once (linear in the samples; the draws are the same as drawing the permutation for every sample)."""
+        return np.array([np.random.default_rng([self.seed, 10_000 + d]).permutation(self.samples)
+                         for d in range(len(self.derivatives))])
 
     def cases(self) -> Iterator[Case]:
         """Every case, lazily, batchable dimensions (points, samples) innermost."""
@@ -142,23 +149,55 @@ def _check_keys(table: dict, section: str, allowed: set[str]) -> None:
             _refuse(f"Unknown key '{key}' in [{section}]; accepted: {', '.join(sorted(allowed))}.")
 
 
+def _is_number(value) -> bool:
+    """A finite int or float, and not a boolean (TOML's true is not 1)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number(value, key: str, low: float, high: float, whole: bool = False, low_open: bool = False):
+    """``value`` if it is a number (a whole one if ``whole``) within [low, high] (or (low, high]), else refused."""
+    kind = "a whole number" if whole else "a number"
+    if not _is_number(value) or (whole and not isinstance(value, int)) or value > high or value < low \
+            or (low_open and value == low):
+        bound = f"{'above' if low_open else 'from'} {low:g} {'and at most' if low_open else 'to'} {high:g}"
+        _refuse(f"{key} = {value!r} is not accepted; give {kind} {bound}.")
+    return value
+
+
+def _table(value, key: str) -> dict:
+    if not isinstance(value, dict):
+        _refuse(f"{key} = {value!r} is not accepted; give a table, e.g. {key.split('.')[-1]} = {{ name = value }}.")
+    return value
+
+
 def _list(value, key: str, kind=str) -> list:
     values = value if isinstance(value, list) else [value]
     if not values:
         _refuse(f"'{key}' is empty: the sweep would have no case.")
     for v in values:
-        if kind is float and not (isinstance(v, (int, float)) and math.isfinite(v)):
+        if kind is float and not _is_number(v):
             _refuse(f"'{key}' holds {v!r}; give numbers.")
         if kind is str and not isinstance(v, str):
             _refuse(f"'{key}' holds {v!r}; give names in quotes.")
+        if kind is object and isinstance(v, (dict, list)):
+            _refuse(f"'{key}' holds {v!r}; give plain values.")
+    repeated = [v for i, v in enumerate(values) if v in values[:i]]
+    if repeated:
+        _refuse(f"'{key}' holds {repeated[0]!r} twice; give each value once.")
     return values
+
+
+MAX_BATCH_SIZE = 100_000
+MAX_SAMPLES = 100_000_000
 
 
 def load_spec(path: Path) -> SweepSpec:
     try:
-        text = Path(path).read_text()
+        text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         _refuse(f"Cannot read the sweep spec {path}: {exc.strerror}.")
+    except UnicodeDecodeError as exc:
+        _refuse(f"The sweep spec {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8.")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -170,6 +209,10 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
     for section in data:
         if section not in _SECTIONS:
             _refuse(f"Unknown section '[{section}]'; accepted: {', '.join(_SECTIONS)}.")
+    for section in ("sweep", "points", "uncertainty", "output"):
+        if section in data and not isinstance(data[section], dict):
+            _refuse(f"'{section}' must be a table [{section}], not {type(data[section]).__name__} "
+                    f"{data[section]!r}.")
     sweep = data.get("sweep", {})
     _check_keys(sweep, "sweep", _SECTIONS["sweep"])
     backends = _list(sweep.get("backends", ["native"]), "sweep.backends")
@@ -180,37 +223,37 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
     for s in scenarios:
         if s not in SCENARIOS:
             _refuse(f"Unknown scenario '{s}' in sweep.scenarios; accepted: {', '.join(SCENARIOS)}.")
+    name = sweep.get("name", "sweep")
+    if not isinstance(name, str) or not name:
+        _refuse(f"sweep.name = {name!r} is not accepted; give a name in quotes.")
+    seed = _number(sweep.get("seed", 0), "sweep.seed", 0, 2**32 - 1, whole=True)
     duration = sweep.get("duration_s")
-    if duration is not None and not (isinstance(duration, (int, float)) and 0 < duration <= 3600):
-        _refuse(f"sweep.duration_s = {duration!r} is not accepted; use more than 0 and at most 3600 s.")
-    dt = sweep.get("dt_s", DEFAULT_DT_S)
-    if not (isinstance(dt, (int, float)) and 0 < dt <= 0.0195):
-        _refuse(f"sweep.dt_s = {dt!r} is not accepted; use a step above 0 and at most 0.0195 s.")
-    batch_size = sweep.get("batch_size", 500)
-    if not (isinstance(batch_size, int) and batch_size >= 1):
-        _refuse(f"sweep.batch_size = {batch_size!r} is not accepted; use a whole number >= 1.")
+    if duration is not None:
+        _number(duration, "sweep.duration_s", 0.0, 3600.0, low_open=True)
+    dt = _number(sweep.get("dt_s", DEFAULT_DT_S), "sweep.dt_s", 0.0, 0.0195, low_open=True)
+    batch_size = _number(sweep.get("batch_size", 500), "sweep.batch_size", 1, MAX_BATCH_SIZE, whole=True)
     controllers = _controllers(data.get("controllers", [{"name": "none"}]))
     points = _points(data.get("points", {"names": ["cruise"]}))
     uncertainty = data.get("uncertainty", {})
     _check_keys(uncertainty, "uncertainty", _SECTIONS["uncertainty"])
-    samples = uncertainty.get("samples", 1)
-    if not (isinstance(samples, int) and samples >= 1):
-        _refuse(f"uncertainty.samples = {samples!r} is not accepted; use a whole number >= 1.")
+    samples = _number(uncertainty.get("samples", 1), "uncertainty.samples", 1, MAX_SAMPLES, whole=True)
     method = uncertainty.get("method", "uniform")
     if method not in METHODS:
         _refuse(f"uncertainty.method = {method!r} is not accepted; use one of {', '.join(METHODS)}.")
-    derivatives = uncertainty.get("derivatives", {})
-    for name, fraction in derivatives.items():
-        if name not in TABLE_QUANTITIES:
-            _refuse(f"uncertainty.derivatives names '{name}', which is not a derivative of the data.")
-        if not (isinstance(fraction, (int, float)) and 0 <= fraction < 1):
-            _refuse(f"uncertainty.derivatives.{name} = {fraction!r} is not accepted; give a fraction from 0 to 1.")
-    noise = uncertainty.get("sensor_noise", {})
-    for name, std in noise.items():
-        if name not in STATE_FIELDS:
-            _refuse(f"uncertainty.sensor_noise names '{name}', which is not a State field.")
-        if not (isinstance(std, (int, float)) and std >= 0):
-            _refuse(f"uncertainty.sensor_noise.{name} = {std!r} is not accepted; give a standard deviation >= 0.")
+    derivatives = _table(uncertainty.get("derivatives", {}), "uncertainty.derivatives")
+    for quantity, fraction in derivatives.items():
+        if quantity not in TABLE_QUANTITIES:
+            _refuse(f"uncertainty.derivatives names '{quantity}', which is not a derivative of the data.")
+        if not (_is_number(fraction) and 0 <= fraction < 1):
+            _refuse(f"uncertainty.derivatives.{quantity} = {fraction!r} is not accepted; give a fraction from 0 "
+                    "up to (not including) 1.")
+    noise = _table(uncertainty.get("sensor_noise", {}), "uncertainty.sensor_noise")
+    for field_name, std in noise.items():
+        if field_name not in STATE_FIELDS:
+            _refuse(f"uncertainty.sensor_noise names '{field_name}', which is not a State field.")
+        if not (_is_number(std) and std >= 0):
+            _refuse(f"uncertainty.sensor_noise.{field_name} = {std!r} is not accepted; give a standard deviation "
+                    ">= 0.")
     turbulence = _list(uncertainty.get("turbulence", ["none"]), "uncertainty.turbulence")
     for t in turbulence:
         if t not in ("none", "moderate"):
@@ -220,8 +263,15 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
                 "the nominal derivatives.")
     output = data.get("output", {})
     _check_keys(output, "output", _SECTIONS["output"])
+    for flag in ("histories", "levels"):
+        if not isinstance(output.get(flag, False), bool):
+            _refuse(f"output.{flag} = {output[flag]!r} is not accepted; give true or false (no quotes).")
+    from harness.runner import check_work
+
+    longest = duration if duration is not None else max(SCENARIOS[s].duration_s for s in scenarios)
+    check_work(int(round(longest / dt)), len(STATE_FIELDS) if output.get("histories") else 8, batch_size)
     return SweepSpec(
-        name=str(sweep.get("name", "sweep")), seed=int(sweep.get("seed", 0)), duration_s=duration, dt_s=float(dt),
+        name=name, seed=seed, duration_s=duration, dt_s=float(dt),
         backends=tuple(backends), scenarios=tuple(scenarios), batch_size=batch_size, controllers=controllers,
         points=points, samples=samples, method=method, derivatives=tuple(sorted(derivatives.items())),
         sensor_noise=tuple(sorted(noise.items())), turbulence=tuple(turbulence),
@@ -230,16 +280,16 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
 
 
 def _time_limit(value) -> float:
-    if not (isinstance(value, (int, float)) and value > 0):
-        _refuse(f"sweep.time_limit_s = {value!r} is not accepted; give seconds above 0.")
+    if not (_is_number(value) and value > 0):
+        _refuse(f"sweep.time_limit_s = {value!r} is not accepted; give a finite number of seconds above 0.")
     return float(value)
 
 
 def _controllers(entries) -> tuple:
     from controllers.loading import resolve_controller
 
-    if not isinstance(entries, list) or not entries:
-        _refuse("[[controllers]] is empty: the sweep would have no case.")
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+        _refuse("[[controllers]] must be one or more tables, each with a name: the sweep would have no case.")
     expanded = []
     for entry in entries:
         _check_keys(entry, "controllers", _SECTIONS["controllers"])
@@ -247,15 +297,25 @@ def _controllers(entries) -> tuple:
         if not isinstance(name, str):
             _refuse("Every [[controllers]] entry needs a name.")
         controller_class = resolve_controller(name)  # built-in, installed plug-in, module:Class or file.py:Class
-        fixed = dict(entry.get("params", {}))
-        grid = entry.get("grid", {})
+        fixed = dict(_table(entry.get("params", {}), f"controllers.{name}.params"))
+        grid = _table(entry.get("grid", {}), f"controllers.{name}.grid")
+        for key, value in fixed.items():
+            if isinstance(value, (bool, dict, list)):
+                _refuse(f"controllers.{name}.params.{key} = {value!r} is not accepted; give a number or a name.")
         names = sorted(grid)
         for key in names:
             _list(grid[key], f"controllers.grid.{key}", kind=object)
+        for key in names:
+            if any(isinstance(v, bool) for v in (grid[key] if isinstance(grid[key], list) else [grid[key]])):
+                _refuse(f"controllers.{name}.grid.{key} holds true or false; give numbers.")
         for combination in itertools.product(*(grid[k] if isinstance(grid[k], list) else [grid[k]] for k in names)):
             params = {**fixed, **dict(zip(names, combination))}
             controller_class(**params)  # refuse bad parameters now, with the controller's words
-            expanded.append((name, tuple(sorted(params.items()))))
+            entry_key = (name, tuple(sorted(params.items())))
+            if entry_key in expanded:
+                _refuse(f"[[controllers]] gives {name} with {dict(entry_key[1]) or 'its defaults'} twice; "
+                        "give each controller and parameter set once.")
+            expanded.append(entry_key)
     return tuple(expanded)
 
 
@@ -281,4 +341,10 @@ def _points(section: dict) -> tuple:
                 points.append((f"M{mach:g}/{altitude:g}ft", float(mach), float(altitude)))
     if not points:
         _refuse("[points] gives no flight point: set names, or mach with altitude_ft.")
+    by_condition = {}
+    for name, mach, altitude in points:
+        if (mach, altitude) in by_condition:
+            _refuse(f"[points] gives M {mach:g} at {altitude:g} ft twice ({by_condition[(mach, altitude)]} and "
+                    f"{name}); give each flight point once.")
+        by_condition[(mach, altitude)] = name
     return tuple(points)

@@ -113,9 +113,9 @@ def _set_cell(path, row_id, column, text):
 
 @pytest.mark.parametrize("file_name, row_id, column, text, message", [
     ("derivatives.csv", "CR2144_FC6", "Mq", "-0.5x35",
-     r"derivatives.csv, column 'Mq', row 'CR2144_FC6': '-0.5x35' is not a number"),
+     r"derivatives.csv, column 'Mq', row 'CR2144_FC6': '-0.5x35' is not a finite number"),
     ("flight_conditions.csv", "CR2144_FC3", "alpha_trim_deg", "",
-     r"flight_conditions.csv, column 'alpha_trim_deg', row 'CR2144_FC3': '' is not a number"),
+     r"flight_conditions.csv, column 'alpha_trim_deg', row 'CR2144_FC3': '' is not a finite number"),
 ])
 def test_bad_cell_names_file_column_and_row(data_copy, file_name, row_id, column, text, message):
     _set_cell(data_copy / file_name, row_id, column, text)

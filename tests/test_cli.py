@@ -116,7 +116,7 @@ def _cli(cwd, *args):
 @pytest.mark.parametrize("corruption, message", [
     (lambda t: t.replace(",Zwdot,", ",Z_wdot,"), "derivatives.csv has no column 'Zwdot'"),
     (lambda t: t.replace("CR2144_FC7,20000,0.8,830,0.0,-0.00643", "CR2144_FC7,20000,0.8,830,0.0,n/a"),
-     "column 'Xu', row 'CR2144_FC7': 'n/a' is not a number"),
+     "column 'Xu', row 'CR2144_FC7': 'n/a' is not a finite number"),
 ])
 def test_bad_data_file_through_the_command_line(tmp_path, corruption, message):
     tree = _copy_tree(tmp_path)

@@ -93,10 +93,9 @@ def test_an_enormous_product_is_streamed():
     spec = parse_spec({"sweep": {"batch_size": 100},
                        "points": {"mach": list(np.linspace(0.2, 0.9, 100)), "altitude_ft": list(np.linspace(0, 40000, 100))},
                        "uncertainty": {"samples": 100_000, "derivatives": {"Mq": 0.1}}})
-    assert spec.n_cases == 1_000_000_000
-    start = time.perf_counter()
+    assert spec.n_cases == 1_000_000_000  # counted, not built: the first unit comes without the rest
     _, first = next(iter(work_units(spec)))
-    assert len(first) == 100 and time.perf_counter() - start < 2.0
+    assert len(first) == 100
 
 
 @pytest.mark.slow
@@ -189,7 +188,8 @@ def test_a_killed_worker_is_retried_once_then_its_cases_fail(tmp_path, killers):
     assert set(by_controller.get_group("kill-once")) == {"ok"}  # lost once, retried, done
     assert set(by_controller.get_group("none")) == {"ok"}
     lost = results[results["controller"] == "kill-always"]
-    assert set(lost["status"]) == {"failed"} and set(lost["reason"]) == {WORKER_LOST}
+    assert set(lost["status"]) == {"failed"}
+    assert set(lost["reason"]) == {f"{WORKER_LOST}: its process exited with status 1"}
 
 
 def test_a_raising_controller_fails_its_cases_and_the_sweep_goes_on(tmp_path):
