@@ -1,11 +1,11 @@
 """Native plant against JSBSim, case by case and signal by signal (NASA TM-2015-218675 style).
 
 For each signal: the percentage difference 100 max|x_jsbsim - x_native| / max|x_native| and the RMS
-difference, both on the change of the signal from its initial value. JSBSim integrates at the start
-of each frame with the accelerations of the frame before, so a surface move reaches its state one
-frame later than in the native plant: states are compared with JSBSim one frame later (surfaces,
-which both compute within the frame, are compared as they are). The native plant runs its ``full``
-equations, since JSBSim resolves gravity and kinematics exactly.
+difference, both on the change of the signal from its initial value, sample by sample: the JSBSim
+backend's State is JSBSim's next frame (harness.jsbsim_backend), so a surface move reaches both States
+in the same step. A raw JSBSim log (a script's CSV) lags one frame and is compared one frame later
+(``jsbsim_lags``). The native plant runs its default ``full`` equations, since JSBSim resolves gravity
+and kinematics exactly.
 
 A signal the case barely excites (its native excursion below the signal's floor) is judged by its
 absolute difference against the floor instead: a percentage of nearly nothing means nothing.
@@ -49,14 +49,15 @@ TOLERANCES = {
     "rudder_rad": SignalTolerance(1e-3, 1e-6),
 }
 SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
-# In a closed loop the controller sees JSBSim's state one frame late: the extra frame of latency inside
-# the loop (which the open-loop cases do not have) widens the rates' and the surfaces' differences, to at
-# most about 1.6 % measured (README); rates, attitudes and surfaces are held to 2 % at most. Surfaces stay
-# unshifted: the command steps reach both at once, and only the feedback part lags.
+# In a closed loop the controller feeds the integration differences back: rates and surfaces differ by up
+# to 1.9 % measured (README; 0.3 % at a 0.002 s step, so integration, not latency: the backend's State
+# has none). Rates, attitudes and surfaces are held to 2 % at most. A roll manoeuvre changes Mach by
+# about 1e-3, a second-order effect of v and u whose integration differences reach 1.15 % of it.
 CLOSED_LOOP_TOLERANCES = {
     **TOLERANCES,
     **{name: SignalTolerance(2.0, 1e-4) for name in ("q_rad_s", "p_rad_s", "r_rad_s")},
     **{name: SignalTolerance(2.0, 1e-5) for name in SURFACE_SIGNALS},
+    "mach": SignalTolerance(1.5, 5e-4),
 }
 # closed-loop cases of the default cross-check: (controller, scenario)
 DEFAULT_CLOSED_LOOP = (("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"))
@@ -73,10 +74,13 @@ def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool) -> tuple
     return native - native[0], jsbsim - jsbsim[0]
 
 
-def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray, closed_loop: bool = False) -> dict:
-    """One signal; ``closed_loop`` selects the closed-loop tolerances."""
+def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray, closed_loop: bool = False,
+                   jsbsim_lags: bool = False) -> dict:
+    """One signal; ``closed_loop`` selects the closed-loop tolerances; ``jsbsim_lags`` compares JSBSim's
+    states one frame later (a raw JSBSim log, as a script writes it; the backend's State is already aligned)."""
     tolerance = (CLOSED_LOOP_TOLERANCES if closed_loop else TOLERANCES)[name]
-    x_native, x_jsbsim = aligned(np.asarray(native, float), np.asarray(jsbsim, float), name not in SURFACE_SIGNALS)
+    x_native, x_jsbsim = aligned(np.asarray(native, float), np.asarray(jsbsim, float),
+                                 jsbsim_lags and name not in SURFACE_SIGNALS)
     difference = x_jsbsim - x_native
     excursion = float(np.max(np.abs(x_native))) if len(x_native) else 0.0
     max_difference = float(np.max(np.abs(difference))) if len(difference) else float("inf")
@@ -95,9 +99,10 @@ def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray, closed_loo
     }
 
 
-def compare_results(native: Result, jsbsim: Result, closed_loop: bool = False) -> dict:
+def compare_results(native: Result, jsbsim: Result, closed_loop: bool = False, jsbsim_lags: bool = False) -> dict:
     """One case: every signal of TOLERANCES, and the runs' own statuses."""
-    signals = {name: compare_signal(name, native.data[name].to_numpy(), jsbsim.data[name].to_numpy(), closed_loop)
+    signals = {name: compare_signal(name, native.data[name].to_numpy(), jsbsim.data[name].to_numpy(), closed_loop,
+                                    jsbsim_lags)
                for name in TOLERANCES}
     ok = native.status == "ok" and jsbsim.status == "ok"
     return {

@@ -33,16 +33,24 @@ from harness.native import DEFAULT_DT_S, check_step
 from harness.state import State, sample_time_s
 from harness.turbulence import MODERATE_U20_FPS
 
-# JSBSim properties read every step, in this order
+# JSBSim properties read every step, in this order: the integrated states (u v w p q r phi theta psi h),
+# their derivatives as JSBSim will integrate them in the next frame, then the rest of the State
+_INTEGRATED = ("velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
+               "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+               "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad", "position/h-sl-ft")
+_DERIVATIVES = ("accelerations/udot-ft_sec2", "accelerations/vdot-ft_sec2", "accelerations/wdot-ft_sec2",
+                "accelerations/pdot-rad_sec2", "accelerations/qdot-rad_sec2", "accelerations/rdot-rad_sec2",
+                "velocities/phidot-rad_sec", "velocities/thetadot-rad_sec", "velocities/psidot-rad_sec",
+                "velocities/h-dot-fps")
 _READ = (
+    *_INTEGRATED, *_DERIVATIVES,
     "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps",
-    "velocities/p-aero-rad_sec", "velocities/q-aero-rad_sec", "velocities/r-aero-rad_sec",
-    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad", "position/h-sl-ft",
-    "velocities/vt-fps", "velocities/mach", "velocities/vc-kts", "aero/alpha-rad", "aero/beta-rad",
-    "accelerations/wdot-ft_sec2", "aero/force/z-lbs", "inertia/mass-slugs", "aero/reference/gravity-ft_sec2",
+    "velocities/mach", "velocities/vt-fps", "velocities/vc-kts",
+    "aero/force/z-lbs", "inertia/mass-slugs", "aero/reference/gravity-ft_sec2",
     *POSITION_PROPERTIES, RUDDER_LIMIT_PROPERTY,
-    "velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
 )
+_N_INTEGRATED = len(_INTEGRATED)
+_THETA, _PSI = _INTEGRATED.index("attitude/theta-rad"), _INTEGRATED.index("attitude/psi-rad")
 # JSBSim's own turbulence (FGWinds): Tustin-discretised Dryden, MIL-F-8785C severity 4 (probability of
 # exceedance 1e-3, moderate), 30 kt at 20 ft; seeded through atmosphere/randomseed
 JSBSIM_TURBULENCE = {"atmosphere/turb-type": 4.0, "atmosphere/turbulence/milspec/severity": 4.0,
@@ -184,6 +192,8 @@ class JSBSimBackend(BackendBase):
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
         self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
         self._steps = 0
+        # per case: the last integrated values, derivatives, predicted increment and unexplained change
+        self._history: list[tuple | None] = [None] * n
         self._state = self._read([(0.0, 0.0, 0.0)] * n)
         return self._state
 
@@ -202,18 +212,52 @@ class JSBSimBackend(BackendBase):
         return self._state
 
     def _read(self, commands: list[tuple[float, float, float]]) -> State:
-        """The State, built case by case in plain floats (JSBSim cases are stepped one by one anyway)."""
+        """The State one frame ahead, built case by case in plain floats (JSBSim cases are stepped one by one).
+
+        JSBSim integrates at the start of a frame with the derivatives of the frame before, so after a
+        run() its states do not yet hold the surfaces just commanded; the next frame's integration does,
+        and it does not depend on the next command. The State is that integration done here, with
+        JSBSim's own Adams-Bashforth 2 on the derivatives it will use, x + dt (3/2 x' - 1/2 x'_previous),
+        plus what the last frame changed beyond that (the Euler angles are integrated by JSBSim as a
+        quaternion against a local frame that turns over the round Earth: theta -q0 dt in level flight).
+        Rates, velocities and altitude come out as JSBSim's next frame has them (to rounding), the Euler
+        angles within 1e-6 rad (tested); a surface move then reaches the State in the same step as on the
+        native plant, and a closed loop has no extra frame of latency. Air data follow from the predicted
+        velocities (the wind held over the frame); w-dot, n_z and the surfaces are this frame's, as the
+        native plant's are those of the start of its step.
+        """
         time_s = sample_time_s(self._steps, self.dt_s)
+        dt = self.dt_s
         columns = []
-        for nodes, (u0, w0, q0, theta0), command in zip(self._read_nodes, self._trim, commands):
-            (u_air, v_air, w_air, p, q, r, phi, theta, psi, h, vt, mach, vc, alpha, beta, wdot, z_lbs, mass, g,
-             elevator, aileron, rudder, rudder_limit, u, v, w) = [node.get_double_value() for node in nodes]
+        for case, (nodes, (u0, w0, q0, theta0), command) in enumerate(zip(self._read_nodes, self._trim, commands)):
+            values = [node.get_double_value() for node in nodes]
+            now, derivatives = values[:_N_INTEGRATED], values[_N_INTEGRATED:2 * _N_INTEGRATED]
+            history = self._history[case]
+            if history is None:  # at run_ic JSBSim starts its derivative history with the current values
+                drift = [0.0] * _N_INTEGRATED
+                drift[_THETA] = -q0 * dt
+                history = (now, derivatives, [dt * d for d in derivatives], drift)
+            before, previous, increment_done, drift = history
+            if self._steps:
+                drift = [math.remainder(x - x0 - done, 2 * math.pi) if i == _PSI else x - x0 - done
+                         for i, (x, x0, done) in enumerate(zip(now, before, increment_done))]
+            increment = [dt * (1.5 * d - 0.5 * d0) for d, d0 in zip(derivatives, previous)]
+            self._history[case] = (now, derivatives, increment, drift)
+            u, v, w, p, q, r, phi, theta, psi, h = (x + step + extra for x, step, extra in zip(now, increment, drift))
+            (u_air, v_air, w_air, mach, vt, vc, z_lbs, mass, g,
+             elevator, aileron, rudder, rudder_limit) = values[2 * _N_INTEGRATED:]
+            wind_u, wind_v, wind_w = now[0] - u_air, now[1] - v_air, now[2] - w_air
+            ua, va, wa = u - wind_u, v - wind_v, w - wind_w
+            vt_next = math.sqrt(ua * ua + va * va + wa * wa)
+            ratio = vt_next / vt if vt > 0 else 1.0
+            psi = math.remainder(psi, 2 * math.pi)
             columns.append((
                 time_s, u, v, w, u - u0, w - w0, p, q - q0, r,
-                phi, theta, psi - 2 * math.pi if psi > math.pi else psi, theta - theta0,
-                h, vt, mach, vc, alpha, beta, wdot, -z_lbs / (mass * g),
+                phi, theta, psi, theta - theta0,
+                h, vt_next, mach * ratio, vc * ratio, math.atan2(wa, ua), math.atan2(va, math.hypot(ua, wa)),
+                derivatives[2], -z_lbs / (mass * g),
                 *command,
                 elevator, aileron, rudder, rudder_limit,
-                u - u_air, v - v_air, w - w_air,
+                wind_u, wind_v, wind_w,
             ))
         return State(np.array(columns, dtype=float).T)

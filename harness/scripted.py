@@ -162,5 +162,5 @@ def check_script(script: Path, root: Path | None = None, out_dir: Path | None = 
     native = simulate(NativeBackend(dt_s=dt), replay, scenario_by_name("trim-hold"), [point],
                       duration_s)[0]
     case = {"point": point.label, "scenario": Path(script).name, "controller": "replay",
-            **compare_results(native, scripted)}
+            **compare_results(native, scripted, jsbsim_lags=True)}
     return case, native, scripted

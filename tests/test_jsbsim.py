@@ -257,3 +257,29 @@ def test_batch_on_jsbsim_equals_single_runs():
     for point, from_batch in zip(points, batch):
         single = simulate(JSBSimBackend(), make_controller("none"), scenario, [point], 5.0)[0]
         assert np.array_equal(from_batch.data.to_numpy(), single.data.to_numpy())
+
+
+def test_the_backend_state_is_jsbsims_next_frame():
+    """The State after a step is what JSBSim's next integration gives (it does not depend on the next
+    command): rates exactly, velocities and air data to rounding, Euler angles within 1e-6 rad."""
+    from harness.jsbsim_backend import JSBSimBackend
+    from harness.state import STATE_INDEX
+
+    backend = JSBSimBackend()
+    state = backend.reset([point_by_name("cruise")])
+    fdm = backend._fdms[0]
+    raw = {"p_rad_s": "velocities/p-rad_sec", "r_rad_s": "velocities/r-rad_sec", "u_fps": "velocities/u-fps",
+           "v_fps": "velocities/v-fps", "w_fps": "velocities/w-fps", "phi_rad": "attitude/phi-rad",
+           "theta_rad": "attitude/theta-rad", "altitude_ft": "position/h-sl-ft", "alpha_rad": "aero/alpha-rad",
+           "beta_rad": "aero/beta-rad"}
+    tolerance = {"p_rad_s": 1e-15, "r_rad_s": 1e-15, "phi_rad": 1e-6, "theta_rad": 1e-6}
+    predicted = None
+    for k in range(400):
+        t = k * backend.dt_s
+        elevator = 0.02 if 1.0 <= t < 2.0 else 0.0
+        aileron = 0.03 if 2.0 <= t < 3.0 else 0.0
+        state = backend.step(Surfaces(np.array([elevator]), np.array([aileron]), np.zeros(1)))
+        if predicted is not None:
+            for name, prop in raw.items():
+                assert abs(fdm[prop] - predicted[name]) <= tolerance.get(name, 1e-6 * max(1.0, abs(fdm[prop]))), name
+        predicted = {name: state.values[STATE_INDEX[name], 0] for name in raw}
