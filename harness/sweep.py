@@ -178,6 +178,20 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
     return store.results(expected)
 
 
+def _preload(spec: SweepSpec) -> None:
+    """Import what a unit needs once, here, so that every forked child has it (a child importing them
+    anew costs about 0.3 s a unit)."""
+    import controllers  # noqa: F401
+    import harness.native  # noqa: F401
+    import harness.runner  # noqa: F401
+    import harness.turbulence  # noqa: F401
+
+    if spec.levels:
+        import harness.assessment  # noqa: F401
+    if "jsbsim" in spec.backends:
+        import harness.jsbsim_backend  # noqa: F401
+
+
 UNIT_GRACE_S = 30.0  # wall time a unit may take beyond its cases' own limits before its process is killed
 
 
@@ -188,6 +202,7 @@ def _run_children(units, spec: SweepSpec, workers: int, store_unit) -> None:
     limits plus UNIT_GRACE_S: a plug-in that swallowed the in-process time limit) is killed and failed."""
     from harness.containment import Child, wait_any
 
+    _preload(spec)
     losses: dict[str, int] = {}
     retry: list = []
     running: dict[Child, tuple] = {}
