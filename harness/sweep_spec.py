@@ -189,6 +189,7 @@ def _list(value, key: str, kind=str) -> list:
 
 MAX_BATCH_SIZE = 100_000
 MAX_SAMPLES = 100_000_000
+MAX_LHS_DRAWS = 50_000_000  # the Latin hypercube's strata are held in memory, 8 bytes each
 
 
 def load_spec(path: Path) -> SweepSpec:
@@ -258,6 +259,10 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
     for t in turbulence:
         if t not in ("none", "moderate"):
             _refuse(f"uncertainty.turbulence holds {t!r}; accepted: none, moderate.")
+    if method == "lhs" and samples * len(derivatives) > MAX_LHS_DRAWS:
+        _refuse(f"A Latin hypercube of {samples:,} samples over {len(derivatives)} derivatives holds "
+                f"{samples * len(derivatives):,} strata; the limit is {MAX_LHS_DRAWS:,} (400 MB): use fewer samples, "
+                "or method = \"uniform\" or \"normal\", which draw each sample on its own.")
     if "jsbsim" in backends and derivatives:
         _refuse("uncertainty.derivatives applies to the native backend only; the JSBSim aircraft file holds "
                 "the nominal derivatives.")

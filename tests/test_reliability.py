@@ -309,6 +309,8 @@ def test_a_time_limit_that_is_not_a_positive_finite_number_is_refused(tmp_path, 
     (lambda t: t.replace("[points]", "[[points]]"), "'points' must be a table"),
     (lambda t: t + '\n[output]\nhistories = "false"\n', "output.histories = 'false' is not accepted"),
     (lambda t: t.replace("[sweep]", "[sweep]\ndt_s = 1e-9"), "the limit is 4 GiB"),
+    (lambda t: t + '\n[uncertainty]\nsamples = 30000000\nmethod = "lhs"\nderivatives = { Mq = 0.1, Mde = 0.1 }\n',
+     "holds 60,000,000 strata; the limit is 50,000,000"),
 ])
 def test_bad_spec_values_are_refused(tmp_path, capsys, edit, message):
     path = write_spec(tmp_path, edit(SPEC))
