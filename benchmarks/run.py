@@ -33,10 +33,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from controllers import make_controller  # noqa: E402
-from harness.actuators import Surfaces  # noqa: E402
-from harness.flight_points import point_by_name  # noqa: E402
-from harness.jsbsim_backend import JSBSimBackend  # noqa: E402
-from harness.native import NativeBackend  # noqa: E402
+from harness.plant.actuators import Surfaces  # noqa: E402
+from harness.flight_points import THESIS_POINTS, point_by_name  # noqa: E402
+from harness.jsbsim.backend import JSBSimBackend  # noqa: E402
+from harness.plant.native import NativeBackend  # noqa: E402
 from harness.runner import simulate  # noqa: E402
 from harness.scenarios import scenario_by_name  # noqa: E402
 
@@ -59,7 +59,7 @@ def _best_of_three(work, seconds: float) -> float:
 def bare_steps(n_cases: int, n_steps: int, backend=None):
     """n_steps of backend.step on n_cases at four flight points (reset once, outside the timing)."""
     backend = NativeBackend() if backend is None else backend
-    names = ("climb", "cruise", "descent", "approach")
+    names = tuple(THESIS_POINTS)
     backend.reset([point_by_name(names[i % 4]) for i in range(n_cases)])
     commands = Surfaces(np.full(n_cases, 0.001), np.full(n_cases, 0.001), np.zeros(n_cases))
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness.sweep import run_sweep, run_unit, work_units  # noqa: E402
-from harness.sweep_spec import parse_spec  # noqa: E402
+from harness.sweep.run import run_sweep, run_unit, work_units  # noqa: E402
+from harness.sweep.spec import parse_spec  # noqa: E402
 
 
 def _spec(cases_mach, samples, duration_s, batch_size, backend="native"):

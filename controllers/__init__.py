@@ -12,7 +12,9 @@ from controllers.smc import SMC_CONTROLLERS
 from harness.errors import HarnessError
 
 BUILTIN_CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (OpenLoop, *CLASSICAL_CONTROLLERS, *NDI_CONTROLLERS, *SMC_CONTROLLERS, AdaptiveNDI, *DO_SMC_CONTROLLERS)
+    cls.name: cls
+    for cls in (OpenLoop, *CLASSICAL_CONTROLLERS, *NDI_CONTROLLERS, *SMC_CONTROLLERS, AdaptiveNDI,
+                *DO_SMC_CONTROLLERS)
 }
 
 

@@ -20,8 +20,8 @@ import numpy as np
 from controllers.base import Controller, Parameter
 from controllers.design_model import design_model
 from controllers.ndi import DESIGN_POINT
-from harness.actuators import Surfaces
-from harness.aircraft_data import default_schedule
+from harness.state import Surfaces
+from harness.plant.aircraft_data import default_schedule
 from harness.errors import HarnessError
 from harness.state import Command, State
 

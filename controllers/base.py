@@ -14,7 +14,7 @@ from typing import ClassVar, Mapping
 
 import numpy as np
 
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.errors import HarnessError
 from harness.state import Command, State
 

@@ -25,8 +25,8 @@ from scipy.signal import place_poles
 
 from controllers.base import Controller, Parameter
 from controllers.design_model import design_point
-from harness.actuators import Surfaces
-from harness.atmosphere import gravity_fps2
+from harness.state import Surfaces
+from harness.plant.atmosphere import gravity_fps2
 from harness.flight_points import reference_condition
 from harness.linear import linearise
 from harness.state import Command, State

@@ -12,26 +12,15 @@ from functools import lru_cache
 
 import numpy as np
 
-from harness.aircraft_data import default_schedule
-from harness.atmosphere import gravity_fps2
-from harness.errors import HarnessError
-from harness.flight_points import FlightPoint, named_points, point_at, point_by_name, reference_condition
+from harness.plant.aircraft_data import default_schedule
+from harness.plant.atmosphere import gravity_fps2
+from harness.flight_points import FlightPoint, parse_point, reference_condition
 from harness.state import State
 
 
 def design_point(text: str) -> FlightPoint:
     """A named point (``cruise``, ``FC8``) or ``MACH/ALTITUDE_FT`` inside the data envelope."""
-    if "/" in text:
-        mach_text, _, altitude_text = text.partition("/")
-        try:
-            mach, altitude_ft = float(mach_text), float(altitude_text)
-        except ValueError:
-            raise HarnessError(
-                f"Design point '{text}' is not understood; give a point name ({', '.join(named_points())}) "
-                "or MACH/ALTITUDE_FT such as 0.8/40000."
-            ) from None
-        return point_at(mach, altitude_ft)
-    return point_by_name(text)
+    return parse_point(text)
 
 
 class DesignModel:

@@ -19,9 +19,6 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
-KINDS = ("p", "pi", "rq", "tracking", "none")
-
-
 class DesiredDynamics:
     """One channel's desired dynamics of one kind, with its gains."""
 

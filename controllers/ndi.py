@@ -14,7 +14,7 @@ import numpy as np
 from controllers.base import Controller, Parameter
 from controllers.design_model import design_model
 from controllers.desired_dynamics import DesiredDynamics, ReferenceModel
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.state import Command, State
 
 DESIGN_POINT = Parameter("cruise", "design point: a point name or MACH/ALTITUDE_FT (thesis section 7.6: cruise)")
@@ -120,26 +120,68 @@ class LateralNDI(Controller):
         return Surfaces(np.zeros(n), aileron, rudder)
 
 
-def _pitch_class(kind: str) -> type[PitchRateNDI]:
-    name, description = (("ndi-inversion", "pitch-rate inversion alone, no outer loop: q-dot follows q_c")
-                         if kind == "none" else (f"ndi-{kind}", f"pitch-rate NDI with {kind.upper()} desired dynamics"))
-    return type(f"PitchRateNDI_{kind}", (PitchRateNDI,), {
-        "name": name, "kind": kind,
-        "description": description,
-        "equations": f"(7.4), {_EQUATIONS[kind]}, reference model (7.24)",
-        "parameters": {"design_point": DESIGN_POINT, **gain_parameters(kind, "q", ""), **REFERENCE_PARAMETERS},
-    })
+def _pitch_parameters(kind: str) -> dict[str, Parameter]:
+    return {"design_point": DESIGN_POINT, **gain_parameters(kind, "q", ""), **REFERENCE_PARAMETERS}
 
 
-def _lateral_class(kind: str) -> type[LateralNDI]:
-    return type(f"LateralNDI_{kind}", (LateralNDI,), {
-        "name": f"ndi-lateral-{kind}", "kind": kind,
-        "description": f"roll- and yaw-rate NDI with {kind.upper()} desired dynamics",
-        "equations": f"(7.4), {_EQUATIONS[kind]}, Tables 7.4 and 7.5",
-        "parameters": {"design_point": DESIGN_POINT, **gain_parameters(kind, "p", "_p"),
-                       **gain_parameters(kind, "r", "_r"), **REFERENCE_PARAMETERS},
-    })
+def _lateral_parameters(kind: str) -> dict[str, Parameter]:
+    return {"design_point": DESIGN_POINT, **gain_parameters(kind, "p", "_p"), **gain_parameters(kind, "r", "_r"),
+            **REFERENCE_PARAMETERS}
 
 
-NDI_CONTROLLERS = [_pitch_class(k) for k in ("p", "pi", "rq", "tracking", "none")] + \
-    [_lateral_class(k) for k in ("p", "pi", "rq", "tracking")]
+class PitchRateNDIP(PitchRateNDI):
+    name, kind, parameters = "ndi-p", "p", _pitch_parameters("p")
+    description = "pitch-rate NDI with P desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['p']}, reference model (7.24)"
+
+
+class PitchRateNDIPI(PitchRateNDI):
+    name, kind, parameters = "ndi-pi", "pi", _pitch_parameters("pi")
+    description = "pitch-rate NDI with PI desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['pi']}, reference model (7.24)"
+
+
+class PitchRateNDIRQ(PitchRateNDI):
+    name, kind, parameters = "ndi-rq", "rq", _pitch_parameters("rq")
+    description = "pitch-rate NDI with RQ desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['rq']}, reference model (7.24)"
+
+
+class PitchRateNDITracking(PitchRateNDI):
+    name, kind, parameters = "ndi-tracking", "tracking", _pitch_parameters("tracking")
+    description = "pitch-rate NDI with TRACKING desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['tracking']}, reference model (7.24)"
+
+
+class PitchRateInversion(PitchRateNDI):
+    name, kind, parameters = "ndi-inversion", "none", _pitch_parameters("none")
+    description = "pitch-rate inversion alone, no outer loop: q-dot follows q_c"
+    equations = f"(7.4), {_EQUATIONS['none']}"
+
+
+class LateralNDIP(LateralNDI):
+    name, kind, parameters = "ndi-lateral-p", "p", _lateral_parameters("p")
+    description = "roll- and yaw-rate NDI with P desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['p']}, Tables 7.4 and 7.5"
+
+
+class LateralNDIPI(LateralNDI):
+    name, kind, parameters = "ndi-lateral-pi", "pi", _lateral_parameters("pi")
+    description = "roll- and yaw-rate NDI with PI desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['pi']}, Tables 7.4 and 7.5"
+
+
+class LateralNDIRQ(LateralNDI):
+    name, kind, parameters = "ndi-lateral-rq", "rq", _lateral_parameters("rq")
+    description = "roll- and yaw-rate NDI with RQ desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['rq']}, Tables 7.4 and 7.5"
+
+
+class LateralNDITracking(LateralNDI):
+    name, kind, parameters = "ndi-lateral-tracking", "tracking", _lateral_parameters("tracking")
+    description = "roll- and yaw-rate NDI with TRACKING desired dynamics"
+    equations = f"(7.4), {_EQUATIONS['tracking']}, Tables 7.4 and 7.5"
+
+
+NDI_CONTROLLERS = [PitchRateNDIP, PitchRateNDIPI, PitchRateNDIRQ, PitchRateNDITracking, PitchRateInversion,
+                   LateralNDIP, LateralNDIPI, LateralNDIRQ, LateralNDITracking]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.base import Controller
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.state import Command, State
 
 

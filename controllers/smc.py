@@ -19,8 +19,8 @@ import numpy as np
 from controllers.base import Controller, Parameter
 from controllers.design_model import design_model
 from controllers.ndi import DESIGN_POINT
-from harness.actuators import Surfaces
-from harness.aircraft_data import load_conditions
+from harness.state import Surfaces
+from harness.plant.aircraft_data import load_conditions
 from harness.state import Command, State
 
 BOUNDARY_LAYER = Parameter(8.75e-4, "boundary layer thickness delta, rad/s: 5 % of 1 deg/s, thesis (8.51)",

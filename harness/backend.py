@@ -1,10 +1,16 @@
-"""The one interface through which the runner drives a plant: native or JSBSim."""
+"""The one interface through which the runner drives a plant, and the one factory that builds one.
+
+``make_backend(name, **options)`` is how run, assess, sweeps, the cross-check and script replay get a
+backend: it refuses an unknown backend or turbulence, and an option that does not apply to the backend
+named, in one sentence. A backend declares how many cases one batch may hold (``max_batch``, None for no
+limit).
+"""
 
 from __future__ import annotations
 
 from typing import Protocol, Sequence
 
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition
 from harness.state import State
@@ -19,6 +25,7 @@ class Backend(Protocol):
 
     name: str
     dt_s: float
+    max_batch: int | None  # the most cases one batch may hold (None: no limit)
 
     def reset(self, points: Sequence[FlightPoint]) -> State: ...
 
@@ -56,3 +63,55 @@ class BackendBase:
     def check_points(points: Sequence[FlightPoint]) -> None:
         if len(points) == 0:
             raise HarnessError("A batch needs at least one flight point.")
+
+
+BACKEND_NAMES = ("native", "jsbsim")
+TURBULENCE = ("moderate",)
+# options of one backend only, and why the other has none
+_NATIVE_ONLY = {
+    "equations": "JSBSim resolves gravity and kinematics exactly (the native 'full' equations)",
+    "rudder_variant": "the JSBSim aircraft file holds the thesis's rudder",
+    "actuators": "the JSBSim aircraft file holds the thesis's actuators",
+    "schedule": "the JSBSim aircraft file holds the tables of aircraft/b747",
+    "derivative_scales": "the JSBSim aircraft file holds the nominal derivatives",
+}
+_NATIVE_DEFAULTS = {"equations": "full", "rudder_variant": "thesis", "actuators": "thesis", "schedule": None,
+                    "derivative_scales": None}
+_JSBSIM_ONLY = {"aircraft_root_dir": "the native plant reads aircraft/b747 itself"}
+_OPTION_NAMES = {"aircraft_root_dir": "--aircraft-root"}  # as the command line spells them
+
+
+def make_backend(name: str = "native", *, dt_s: float | None = None, turbulence: str | None = None, seed: int = 0,
+                 case_seeds=None, **options) -> Backend:
+    """The backend ``name`` with its options: ``dt_s``; ``turbulence`` (None or "moderate", seeded by ``seed``,
+    or per case by ``case_seeds`` on the native plant); native only: equations, rudder_variant, actuators,
+    schedule, derivative_scales; JSBSim only: aircraft_root_dir. None for an option means its default."""
+    if name not in BACKEND_NAMES:
+        raise HarnessError(f"Unknown backend '{name}'; known backends: {', '.join(BACKEND_NAMES)}.")
+    if turbulence not in (None, *TURBULENCE):
+        raise HarnessError(f"Turbulence '{turbulence}' is not available; accepted: {', '.join(TURBULENCE)}.")
+    known = set(_NATIVE_ONLY) | set(_JSBSIM_ONLY)
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise HarnessError(f"Unknown backend option '{unknown[0]}'; accepted: dt_s, turbulence, seed, "
+                           f"{', '.join(sorted(known))}.")
+    given = {k: v for k, v in options.items() if v is not None}
+    if name == "native":
+        from harness.plant.native import DEFAULT_DT_S, NativeBackend
+        from harness.plant.turbulence import DrydenTurbulence
+
+        for option, why in _JSBSIM_ONLY.items():
+            if option in given:
+                raise HarnessError(f"{_OPTION_NAMES[option]} applies to the jsbsim backend only; {why}.")
+        dryden = None
+        if turbulence:
+            dryden = DrydenTurbulence(turbulence, seed, case_seeds=case_seeds)
+        return NativeBackend(dt_s=DEFAULT_DT_S if dt_s is None else dt_s, turbulence=dryden, **given)
+    from harness.jsbsim.backend import JSBSimBackend
+    from harness.plant.native import DEFAULT_DT_S
+
+    for option, why in _NATIVE_ONLY.items():
+        if option in given and given[option] != _NATIVE_DEFAULTS[option]:
+            raise HarnessError(f"--{option.replace('_', '-')} {given[option]} applies to the native backend only; {why}.")
+    return JSBSimBackend(dt_s=DEFAULT_DT_S if dt_s is None else dt_s, aircraft_root_dir=given.get("aircraft_root_dir"),
+                         turbulence_seed=seed if turbulence else None)

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.aircraft_data import ScheduleTable, default_schedule, load_conditions
-from harness.atmosphere import calibrated_airspeed_kts, isa
+from harness.plant.aircraft_data import ScheduleTable, default_schedule, load_conditions
+from harness.plant.atmosphere import calibrated_airspeed_kts, isa
 from harness.errors import HarnessError
 from harness.units import G0_FPS2
 
@@ -49,6 +49,20 @@ def point_by_name(name: str) -> FlightPoint:
     if name not in points:
         raise HarnessError(f"Unknown flight point '{name}'; known points: {', '.join(points)}.")
     return points[name]
+
+
+def parse_point(text: str) -> FlightPoint:
+    """The one reading of a flight point given as text: a name (``cruise``, ``FC8``) or ``MACH/ALTITUDE_FT``
+    (``0.8/40000``) inside the data envelope."""
+    if "/" not in text:
+        return point_by_name(text)
+    mach_text, _, altitude_text = text.partition("/")
+    try:
+        mach, altitude_ft = float(mach_text), float(altitude_text)
+    except ValueError:
+        raise HarnessError(f"Flight point '{text}' is neither a named point ({', '.join(named_points())}) nor "
+                           "MACH/ALTITUDE_FT such as 0.8/40000.") from None
+    return point_at(mach, altitude_ft)
 
 
 def point_at(mach: float, altitude_ft: float, schedule: ScheduleTable | None = None) -> FlightPoint:

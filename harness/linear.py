@@ -1,6 +1,6 @@
 """Numerical linearisation of the native plant at a flight point, its modes, python-control export.
 
-The Jacobians of the equations of motion (harness.equations) are taken by central differences
+The Jacobians of the equations of motion (harness.plant.equations) are taken by central differences
 at the trim of the point, with the derivatives held at that point: the result is the thesis's
 linear model, e.g. (3.6) at FC8. Longitudinal states [u w q theta] (ft/s, ft/s, rad/s, rad) with
 input elevator (rad); lateral states [v p r phi psi] (ft/s, rad/s, rad/s, rad, rad) with inputs
@@ -14,15 +14,17 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from harness.aircraft_data import ScheduleTable, default_schedule
-from harness.atmosphere import gravity_fps2
-from harness.equations import DEFAULT_EQUATIONS, N_STATES, ReferenceArrays, state_rates
+from harness.plant.aircraft_data import ScheduleTable, default_schedule
+from harness.plant.atmosphere import gravity_fps2
+from harness.plant.equations import (
+    ALTITUDE, DEFAULT_EQUATIONS, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W, ReferenceArrays, state_rates,
+)
 from harness.flight_points import FlightPoint, reference_condition
 
 LONGITUDINAL_STATES = ("u_fps", "w_fps", "q_rad_s", "theta_rad")
 LATERAL_STATES = ("v_fps", "p_rad_s", "r_rad_s", "phi_rad", "psi_rad")
-_LONGITUDINAL_ROWS = [0, 2, 4, 7]
-_LATERAL_ROWS = [1, 3, 5, 6, 8]
+_LONGITUDINAL_ROWS = [U, W, Q, THETA]
+_LATERAL_ROWS = [V, P, R, PHI, PSI]
 _STATE_STEP = np.array([1e-3, 1e-3, 1e-3, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-5, 1e-2])
 _INPUT_STEP_RAD = 1e-5
 
@@ -47,15 +49,12 @@ class LinearModel:
 
 def _jacobians(point: FlightPoint, equations: str, schedule: ScheduleTable) -> tuple[np.ndarray, np.ndarray]:
     ref = reference_condition(point, schedule)
-    arrays = ReferenceArrays.from_inertias(
-        *(np.array([v]) for v in (ref.u_fps, ref.w_fps, ref.theta_rad, ref.Ix_slugft2, ref.Iy_slugft2,
-                                  ref.Iz_slugft2, ref.Ixz_slugft2))
-    )
+    arrays = ReferenceArrays.from_references([ref])
     coefficients = schedule.lookup(point.mach, point.altitude_ft)
     g = gravity_fps2(np.array([point.altitude_ft]))
     trim = np.zeros((N_STATES, 1))
-    trim[7] = ref.theta_rad
-    trim[9] = point.altitude_ft
+    trim[THETA] = ref.theta_rad
+    trim[ALTITUDE] = point.altitude_ft
 
     def rates(x, u):
         return state_rates(x, coefficients, tuple(np.array([v]) for v in u), arrays, g, equations)[0][:, 0]

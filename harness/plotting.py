@@ -4,13 +4,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (backend chosen first, for machines with no screen)
-import numpy as np  # noqa: E402
+from harness.runner import Result
 
-from harness.runner import Result  # noqa: E402
+
+def _pyplot():
+    """pyplot on the file-only Agg backend (machines with no screen), chosen when a figure is drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 _DEG = 180.0 / np.pi
 
@@ -19,6 +25,7 @@ def plot_result(result: Result, path: Path) -> Path:
     data = result.data
     t = data["time_s"]
     meta = result.metadata
+    plt = _pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
     panels = [
         ("body rates (deg/s)", [("p_rad_s", "p_cmd_rad_s"), ("q_rad_s", "q_cmd_rad_s"), ("r_rad_s", "r_cmd_rad_s")]),
@@ -61,11 +68,12 @@ def plot_result(result: Result, path: Path) -> Path:
 
 def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> Path:
     """One panel per compared signal: native solid, JSBSim dashed, and their difference (right axis)."""
-    from harness.crosscheck import SURFACE_SIGNALS, aligned
+    from harness.jsbsim.crosscheck import SURFACE_SIGNALS, aligned
 
     signals = list(case["signals"])
     columns = 4
     rows = -(-len(signals) // columns)
+    plt = _pyplot()
     fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 2.6 * rows), sharex=True)
     t = native.data["time_s"].to_numpy()
     for ax, name in zip(axes.flat, signals):

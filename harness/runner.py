@@ -17,21 +17,20 @@ import signal
 import threading
 from dataclasses import dataclass, field
 from importlib import metadata
-from typing import Sequence
+from typing import Literal, Sequence, get_args
 
 import numpy as np
 import pandas as pd
 
-from controllers.base import Controller
 from harness import containment
-from harness.actuators import Surfaces, actuator_specs
-from harness.aircraft_data import default_schedule
+from harness.plant.actuators import Surfaces, actuator_specs
+from harness.plant.aircraft_data import default_schedule
 from harness.backend import Backend
 from harness.errors import HarnessError
-from harness.flight_points import FlightPoint
+from harness.flight_points import FlightPoint, ReferenceCondition
 from harness.metrics import ALL_METRIC_KEYS, step_metrics
 from harness.scenarios import Scenario
-from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, State, sample_time_s
+from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, ControllerLike, State, sample_time_s
 from harness.units import RAD_PER_DEG
 
 # Physical bounds beyond which a case is called diverged: |value| <= bound, or low <= value <= high.
@@ -47,6 +46,11 @@ DIVERGENCE_BOUNDS = {
     "altitude_ft": (-1000.0, 100000.0),
 }
 MAX_DURATION_S = 3600.0
+# how a case ended: ran its duration, left the physical bounds, got a non-finite command, its controller
+# raised or returned the wrong shape, or its controller blew the wall-time limit
+Status = Literal["ok", "diverged", "nonfinite-command", "controller-error", "timeout"]
+STATUSES: tuple[Status, ...] = get_args(Status)
+CASE_TIME_LIMIT_S = 300.0  # wall time a case may take in assess and sweeps before a blocking controller stops
 MAX_RECORD_BYTES = 4 * 2**30  # the time histories one simulate call may hold
 
 
@@ -56,10 +60,12 @@ class Result:
 
     data: pd.DataFrame
     metadata: dict
-    status: str = "ok"  # "ok" | "diverged" | "nonfinite-command"
+    status: Status = "ok"
     stop: dict | None = None  # {"time_s": .., "reason": ..} when the run stopped early
     envelope: dict = field(default_factory=dict)
     metrics: dict = field(default_factory=dict)
+    point: FlightPoint | None = None  # where the case flew (also in metadata, for the JSON)
+    reference: ReferenceCondition | None = None  # its trim
 
     def summary(self) -> dict:
         return {
@@ -131,7 +137,7 @@ def _divergences(state, alive: np.ndarray) -> list[tuple[int, str]]:
 
 def simulate(
     backend: Backend,
-    controller: Controller,
+    controller: ControllerLike,
     scenario: Scenario,
     points: Sequence[FlightPoint],
     duration_s: float | None = None,
@@ -326,7 +332,7 @@ def _case_result(i, record, recorded, commands, signals, last_row, status, stop,
     finite = np.isfinite(mach) & np.isfinite(altitude_ft)
     envelope = _envelope(mach[finite], altitude_ft[finite], data["time_s"].to_numpy()[finite])
     return Result(data=data, metadata=metadata, status=status, stop=stop, envelope=envelope,
-                  metrics=result_metrics(data, scenario, duration_s))
+                  metrics=result_metrics(data, scenario, duration_s), point=point, reference=ref)
 
 
 def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -85,3 +86,44 @@ class Command:
 
 
 COMMAND_FIELDS = tuple(f.name for f in fields(Command))
+
+
+class Surfaces(NamedTuple):
+    """Surface deflections (or commands) in rad, each an array of shape (N,)."""
+
+    elevator_rad: np.ndarray
+    aileron_rad: np.ndarray
+    rudder_rad: np.ndarray
+
+    def for_cases(self, n_cases: int) -> "Surfaces":
+        """Each surface as a float array of shape (N,); a scalar or a single value serves every case.
+
+        (np.broadcast_to would do, but costs ten times more per call, which shows at N = 1.)
+        """
+        arrays = []
+        for value in self:
+            if isinstance(value, np.ndarray) and value.shape == (n_cases,) and value.dtype == np.float64:
+                arrays.append(value)
+                continue
+            array = np.asarray(value, dtype=float)
+            if array.shape != (n_cases,):
+                if array.size != 1:
+                    raise ValueError(f"a surface command of shape {array.shape} for {n_cases} cases")
+                array = np.full(n_cases, float(array.reshape(-1)[0]))
+            arrays.append(array)
+        return Surfaces(*arrays)
+
+
+class ControllerLike(Protocol):
+    """What the runner needs of a controller (controllers.base.Controller is one; any object with these
+    serves): a name, its parameters, ``reset`` once with the initial state, ``update`` every step, and
+    the internal ``signals`` worth recording."""
+
+    name: str
+    params: dict
+
+    def reset(self, state: State, dt_s: float) -> None: ...
+
+    def update(self, t_s: float, state: State, command: Command) -> Surfaces: ...
+
+    def signals(self) -> dict[str, np.ndarray]: ...

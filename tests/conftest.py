@@ -1,15 +1,11 @@
-import numpy as np
 import pytest
 
-from harness.flight_points import point_by_name
+from harness.flight_points import THESIS_POINTS, point_by_name
 
-THESIS_POINT_NAMES = ("climb", "cruise", "descent", "approach")
+THESIS_POINT_NAMES = tuple(THESIS_POINTS)
 
 
 @pytest.fixture
 def thesis_points():
     return [point_by_name(name) for name in THESIS_POINT_NAMES]
 
-
-def zeros(n):
-    return np.zeros(n)

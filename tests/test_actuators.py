@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from harness.actuators import Actuator, ActuatorBank, Surfaces, TustinFilter, actuator_specs, max_step_s
+from harness.plant.actuators import Actuator, ActuatorBank, Surfaces, TustinFilter, actuator_specs, max_step_s
 from harness.errors import HarnessError
 from harness.units import RAD_PER_DEG
 

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import RegularGridInterpolator
 
-from harness.aircraft_data import (
+from harness.plant.aircraft_data import (
     TABLE_QUANTITIES,
     aircraft_dir,
     build_schedule,

@@ -5,9 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from harness.campaigns import CAMPAIGNS, histories, run_campaigns
+from harness.assess.campaigns import CAMPAIGNS, histories, run_campaigns
 from harness.cli import main
-from harness.native import NativeBackend
+from harness.plant.native import NativeBackend
 
 REDUCED = ["smc-smoothing", "best-of-each", "do-disturbance"]
 

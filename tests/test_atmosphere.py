@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from harness.aircraft_data import aircraft_dir
-from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, isa
+from harness.plant.aircraft_data import aircraft_dir
+from harness.plant.atmosphere import calibrated_airspeed_kts, gravity_fps2, isa
 from harness.units import FT_PER_M, KG_M3_PER_SLUG_FT3, PA_PER_PSF
 import pandas as pd
 

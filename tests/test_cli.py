@@ -70,12 +70,14 @@ def test_linear_json_contract(capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["run", "--point", "cruze"], "Unknown flight point 'cruze'; known points: climb, cruise, descent, approach, cruise-ch8, FC1"),
+    (["run", "--point", "cruze"],
+     "Unknown flight point 'cruze'; known points: climb, cruise, descent, approach, cruise-ch8, FC1"),
     (["run", "--scenario", "q-stp"], "Unknown scenario 'q-stp'; known scenarios: trim-hold"),
     (["run", "--controller", "ndi"], "Unknown controller 'ndi'; known controllers: none"),
     (["run", "--backend", "xplane"], "Unknown backend 'xplane'; known backends: native"),
     (["run", "--mach", "0.95", "--altitude-ft", "30000"], "Mach 0.95 is outside the data envelope; accepted: 0.198 to 0.9"),
-    (["run", "--mach", "0.5", "--altitude-ft", "45000"], "Altitude 45000 ft is outside the data envelope; accepted: 0 to 40000 ft"),
+    (["run", "--mach", "0.5", "--altitude-ft", "45000"],
+     "Altitude 45000 ft is outside the data envelope; accepted: 0 to 40000 ft"),
     (["run", "--mach", "0.5"], "--mach and --altitude-ft go together"),
     (["run", "--point", "cruise", "--mach", "0.5", "--altitude-ft", "1000"], "either --point or --mach"),
     (["run", "--dt-s", "0"], "Step 0 s is not accepted; use a step above 0 and at most 0.0195 s"),

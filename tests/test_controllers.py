@@ -14,11 +14,11 @@ from controllers.do_smc import DisturbanceObserver, observer_modes
 from controllers.design_model import design_model
 from controllers.smc import uncertainty_bounds
 from controllers.zero_dynamics import zero_dynamics
-from harness.aircraft_data import ScheduleTable, default_schedule
+from harness.plant.aircraft_data import ScheduleTable, default_schedule
 from harness.cli import main
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, point_by_name
-from harness.native import NativeBackend
+from harness.plant.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
 from harness.state import State, STATE_FIELDS
@@ -317,7 +317,8 @@ def test_controllers_listing(capsys):
     (["--controller", "do-smc", "--param", "K1=20"], "violate (9.35)"),
     (["--controller", "ndi-pi", "--param", "design_point=0.95/30000"], "Mach 0.95 is outside the data envelope"),
     (["--controller", "ndi-pi", "--param", "design_point=mars"], "Unknown flight point 'mars'"),
-    (["--controller", "smc-sat", "--param", "kd=1"], "Controller 'smc-sat' has no parameter 'kd'; accepted: design_point, k, delta"),
+    (["--controller", "smc-sat", "--param", "kd=1"],
+     "Controller 'smc-sat' has no parameter 'kd'; accepted: design_point, k, delta"),
     (["--controller", "adaptive-ndi", "--param", "fit=cubic"], "Unknown fit 'cubic'"),
 ])
 def test_bad_controller_input(capsys, tmp_path, args, message):

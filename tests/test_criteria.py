@@ -6,8 +6,8 @@ import control
 import numpy as np
 import pytest
 
-from harness import criteria
-from harness.criteria import (
+from harness.assess import criteria
+from harness.assess.criteria import (
     cap_level,
     civil_requirements,
     delay_level,

@@ -11,18 +11,18 @@ import pytest
 
 from controllers import make_controller
 from controllers.base import Controller
-from harness.actuators import Actuator, Surfaces, actuator_specs
-from harness.aircraft_data import DERIVATIVES, aircraft_dir, aircraft_root, default_schedule
-from harness.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, compare_results, crosscheck
+from harness.plant.actuators import Actuator, Surfaces, actuator_specs
+from harness.plant.aircraft_data import DERIVATIVES, aircraft_dir, aircraft_root, default_schedule
+from harness.jsbsim.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, compare_results, crosscheck
 from harness.errors import HarnessError
 from harness.flight_points import point_by_name, reference_condition
-from harness.jsbsim_backend import JSBSimBackend
-from harness.jsbsim_model import AIRCRAFT_FILE, DERIVATIVE_PROPERTY, FCS_FILE, aircraft_xml, fcs_xml
-from harness.jsbsim_scripts import init_file_name, init_xml, script_path, script_xml
-from harness.native import NativeBackend
+from harness.jsbsim.backend import JSBSimBackend
+from harness.jsbsim.model import AIRCRAFT_FILE, DERIVATIVE_PROPERTY, FCS_FILE, aircraft_xml, fcs_xml
+from harness.jsbsim.scripts import init_file_name, init_xml, script_path, script_xml
+from harness.plant.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
-from harness.scripted import check_script
+from harness.jsbsim.replay import check_script
 from harness.units import RAD_PER_DEG
 
 pytestmark = pytest.mark.jsbsim
@@ -55,7 +55,7 @@ def test_xml_tables_equal_the_data_bit_for_bit():
 
 
 def test_generated_files_are_up_to_date():
-    """One source of truth: regenerate with python -m harness.jsbsim_model / harness.jsbsim_scripts."""
+    """One source of truth: regenerate with python -m harness.jsbsim.model / harness.jsbsim.scripts."""
     assert (aircraft_dir() / AIRCRAFT_FILE).read_text() == aircraft_xml()
     assert (aircraft_dir() / FCS_FILE).read_text() == fcs_xml()
     for name in DEFAULT_POINTS:
@@ -135,7 +135,7 @@ def test_crosscheck_passes_at_the_four_points():
 
 
 def test_closed_loop_tolerances_are_at_most_2_percent():
-    from harness.crosscheck import CLOSED_LOOP_TOLERANCES
+    from harness.jsbsim.crosscheck import CLOSED_LOOP_TOLERANCES
 
     held = ("q_rad_s", "p_rad_s", "r_rad_s", "theta_rad", "phi_rad", "elevator_rad", "aileron_rad", "rudder_rad")
     assert all(CLOSED_LOOP_TOLERANCES[name].pct <= 2.0 for name in held)
@@ -145,7 +145,7 @@ def test_closed_loop_tolerances_are_at_most_2_percent():
 @pytest.mark.parametrize("points", [DEFAULT_POINTS, ("0.6/12000", "0.82/33000", "FC6")],
                          ids=["four-points", "points-in-no-list"])
 def test_closed_loop_crosscheck_passes(points):
-    from harness.campaigns import points_of
+    from harness.assess.campaigns import points_of
 
     points = points_of(points)
     for controller, scenario in DEFAULT_CLOSED_LOOP:
@@ -262,7 +262,7 @@ def test_batch_on_jsbsim_equals_single_runs():
 def test_the_backend_state_is_jsbsims_next_frame():
     """The State after a step is what JSBSim's next integration gives (it does not depend on the next
     command): rates exactly, velocities and air data to rounding, Euler angles within 1e-6 rad."""
-    from harness.jsbsim_backend import JSBSimBackend
+    from harness.jsbsim.backend import JSBSimBackend
     from harness.state import STATE_INDEX
 
     backend = JSBSimBackend()

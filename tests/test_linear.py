@@ -70,7 +70,7 @@ def test_modes_exist_across_the_envelope(name):
 def test_numerical_linearisation_predicts_the_nonlinear_response():
     """A small doublet on the plant follows the linear model's prediction."""
     from controllers import make_controller
-    from harness.native import NativeBackend
+    from harness.plant.native import NativeBackend
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
 
@@ -106,7 +106,7 @@ def _our_modes(condition: str, equations: str | None = None) -> dict[str, float]
 
 
 def _printed():
-    from harness.aircraft_data import read_printed_modes
+    from harness.plant.aircraft_data import read_printed_modes
 
     table = read_printed_modes()
     return [(c, q, v) for c, row in table.iterrows() for q, v in row.items() if not np.isnan(v)]
@@ -133,8 +133,8 @@ def test_default_lateral_model_is_the_textbook_small_perturbation_model(conditio
     """At every CR-2144 condition the linearised default plant equals the body-axis small-perturbation
     lateral model written straight from Tables IX-3 and IX-8 (v-dot = Ybeta v / V + W0 p - U0 r +
     g cos(theta0) phi, primed moments, phi-dot = p + tan(theta0) r): the model CR-2144's factors come from."""
-    from harness.aircraft_data import load_conditions
-    from harness.atmosphere import gravity_fps2, isa
+    from harness.plant.aircraft_data import load_conditions
+    from harness.plant.atmosphere import gravity_fps2, isa
 
     row = load_conditions().loc[condition]
     tas = row["mach"] * float(isa(row["altitude_ft"]).speed_of_sound_fps)

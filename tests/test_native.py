@@ -3,12 +3,12 @@ import pytest
 
 from controllers import make_controller
 from controllers.base import Controller
-from harness.actuators import Surfaces
-from harness.aircraft_data import ScheduleTable, default_schedule
+from harness.state import Surfaces
+from harness.plant.aircraft_data import ScheduleTable, default_schedule
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, point_by_name, reference_condition
-from harness.equations import DEFAULT_EQUATIONS
-from harness.native import NativeBackend
+from harness.plant.equations import DEFAULT_EQUATIONS
+from harness.plant.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
 from harness.units import RAD_PER_DEG

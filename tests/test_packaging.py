@@ -30,7 +30,7 @@ def test_wheel_carries_the_aircraft_data_and_runs_from_it(tmp_path):
     elsewhere.mkdir()
     env = {**os.environ, "PYTHONPATH": str(site)}
     probe = subprocess.run(
-        [sys.executable, "-c", "import harness.aircraft_data as a; print(a.aircraft_dir()); "
+        [sys.executable, "-c", "import harness.plant.aircraft_data as a; print(a.aircraft_dir()); "
                                "print(a.load_conditions().loc['FC8', 'Mq'])"],
         cwd=elsewhere, env=env, capture_output=True, text=True, timeout=120,
     )

@@ -13,11 +13,11 @@ from controllers import make_controller
 from harness.cli import main
 from harness.errors import HarnessError
 from harness.flight_points import point_by_name
-from harness.native import NativeBackend
+from harness.plant.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
-from harness.sweep import run_sweep
-from harness.sweep_spec import parse_spec
+from harness.sweep.run import run_sweep
+from harness.sweep.spec import parse_spec
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "examples" / "lqr_pitch"
@@ -72,7 +72,7 @@ def test_parameters_are_validated_by_the_plug_ins_declaration(example_on_path):
 def _plugin(tmp_path, body: str) -> str:
     path = tmp_path / "broken.py"
     path.write_text("import numpy as np, time\nfrom controllers.base import Controller\n"
-                    "from harness.actuators import Surfaces\n" + body)
+                    "from harness.plant.actuators import Surfaces\n" + body)
     return f"{path}:Broken"
 
 

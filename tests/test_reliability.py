@@ -20,11 +20,11 @@ import pytest
 
 import controllers
 from controllers.base import Controller
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.cli import main
 from harness.errors import HarnessError
-from harness.sweep import run_sweep, run_unit, work_units
-from harness.sweep_spec import load_spec, parse_spec
+from harness.sweep.run import run_sweep, run_unit, work_units
+from harness.sweep.spec import load_spec, parse_spec
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = """
@@ -202,7 +202,7 @@ PLUG_IN = '''
 import os, signal, sys, time
 import numpy as np
 from controllers.base import Controller
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 
 class Bad(Controller):
     name = "bad"
@@ -332,7 +332,7 @@ def test_bad_run_options_are_refused_before_any_work(tmp_path, capsys, args, mes
 
 
 def _edited_aircraft(tmp_path: Path, file: str, edit) -> Path:
-    from harness.aircraft_data import aircraft_dir
+    from harness.plant.aircraft_data import aircraft_dir
 
     directory = tmp_path / "b747"
     shutil.copytree(aircraft_dir(), directory)
@@ -349,14 +349,14 @@ def _edited_aircraft(tmp_path: Path, file: str, edit) -> Path:
      "gives mach 0.75 for 'CR2144_FC8'"),
 ])
 def test_inconsistent_aircraft_data_is_refused(tmp_path, file, edit, message):
-    from harness.aircraft_data import load_conditions
+    from harness.plant.aircraft_data import load_conditions
 
     with pytest.raises(HarnessError, match=message.replace("(", r"\(").replace(")", r"\)")):
         load_conditions(_edited_aircraft(tmp_path, file, edit))
 
 
 def test_two_conditions_at_one_mach_and_altitude_are_refused(tmp_path):
-    from harness.aircraft_data import load_conditions
+    from harness.plant.aircraft_data import load_conditions
 
     def move_fc9_onto_fc8(text):
         lines = text.splitlines()
@@ -365,7 +365,7 @@ def test_two_conditions_at_one_mach_and_altitude_are_refused(tmp_path):
         for line in lines:
             cells = line.split(",")
             if line.startswith("CR2144_FC9,"):
-                header = next(l for l in lines if l.startswith("id,")).split(",")
+                header = next(row for row in lines if row.startswith("id,")).split(",")
                 for column in ("altitude_ft", "mach"):
                     cells[header.index(column)] = fc8[header.index(column)]
             out.append(",".join(cells))
@@ -378,7 +378,7 @@ def test_two_conditions_at_one_mach_and_altitude_are_refused(tmp_path):
 
 
 def test_aircraft_data_that_is_not_utf8_is_refused(tmp_path):
-    from harness.aircraft_data import load_conditions
+    from harness.plant.aircraft_data import load_conditions
 
     directory = _edited_aircraft(tmp_path, "derivatives.csv", lambda t: t)
     path = directory / "derivatives.csv"

@@ -15,8 +15,8 @@ import controllers
 from controllers.open_loop import OpenLoop
 from harness.cli import main
 from harness.errors import HarnessError
-from harness.sweep import WORKER_LOST, run_sweep, run_unit, work_units
-from harness.sweep_spec import load_spec, parse_spec
+from harness.sweep.run import WORKER_LOST, run_sweep, run_unit, work_units
+from harness.sweep.spec import load_spec, parse_spec
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC = """

@@ -4,11 +4,11 @@ import pytest
 from controllers import make_controller
 from harness.errors import HarnessError
 from harness.flight_points import point_by_name
-from harness.jsbsim_backend import JSBSimBackend
-from harness.native import NativeBackend
+from harness.jsbsim.backend import JSBSimBackend
+from harness.plant.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
-from harness.turbulence import DrydenTurbulence, scales
+from harness.plant.turbulence import DrydenTurbulence, scales
 
 
 def test_dryden_scales_of_mil_f_8785c():

@@ -14,7 +14,7 @@ import numpy as np
 
 from controllers.base import Controller, Parameter
 from controllers.design_model import design_point
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.linear import linearise
 
 

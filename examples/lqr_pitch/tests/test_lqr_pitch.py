@@ -3,7 +3,7 @@
 import numpy as np
 
 from harness.flight_points import point_by_name
-from harness.native import NativeBackend
+from harness.plant.native import NativeBackend
 from harness.runner import simulate
 from harness.scenarios import scenario_by_name
 from lqr_pitch import LQRPitchRate

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.aircraft_data import default_schedule
-from harness.atmosphere import gravity_fps2
-from harness.equations import DEFAULT_EQUATIONS, ReferenceArrays, state_rates
+from harness.plant.aircraft_data import default_schedule
+from harness.plant.atmosphere import gravity_fps2
+from harness.plant.equations import DEFAULT_EQUATIONS, Q, ReferenceArrays, state_rates
 from harness.flight_points import FlightPoint, reference_condition
 from harness.runner import Result
 from harness.state import STATE_FIELDS, State
@@ -25,17 +25,16 @@ def plant_pitch_acceleration(result: Result) -> np.ndarray:
     """q-dot (rad/s^2) of the native plant at every recorded sample, the samples taken as a batch."""
     data = result.data
     meta = result.metadata
-    point = FlightPoint(meta["point"]["mach"], meta["point"]["altitude_ft"])
-    ref = reference_condition(point)
+    ref = result.reference if result.reference is not None else reference_condition(
+        FlightPoint(meta["point"]["mach"], meta["point"]["altitude_ft"]))
     n = len(data)
-    arrays = ReferenceArrays.from_inertias(*(np.full(n, v) for v in (
-        ref.u_fps, ref.w_fps, ref.theta_rad, ref.Ix_slugft2, ref.Iy_slugft2, ref.Iz_slugft2, ref.Ixz_slugft2)))
+    arrays = ReferenceArrays.from_references([ref] * n)
     x = data[list(_PLANT_STATE)].to_numpy().T
     surfaces = tuple(data[f"{s}_rad"].to_numpy() for s in ("elevator", "aileron", "rudder"))
     coefficients = default_schedule().lookup(data["mach"].to_numpy(), data["altitude_ft"].to_numpy())
     equations = meta["backend"].get("equations", DEFAULT_EQUATIONS)
     rates = state_rates(x, coefficients, surfaces, arrays, gravity_fps2(data["altitude_ft"].to_numpy()), equations)[0]
-    return rates[4]
+    return rates[Q]
 
 
 def add_true_disturbance(result: Result, controller) -> None:

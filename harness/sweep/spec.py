@@ -28,10 +28,12 @@ from typing import Iterator
 
 import numpy as np
 
-from harness.aircraft_data import TABLE_QUANTITIES, default_schedule
+from harness.plant.aircraft_data import TABLE_QUANTITIES, default_schedule
 from harness.errors import HarnessError
 from harness.flight_points import named_points
-from harness.native import DEFAULT_DT_S
+from harness.plant.actuators import actuator_specs, max_step_s
+from harness.plant.native import DEFAULT_DT_S
+from harness.runner import CASE_TIME_LIMIT_S, MAX_DURATION_S
 from harness.scenarios import SCENARIOS
 from harness.state import STATE_FIELDS
 
@@ -97,7 +99,7 @@ class SweepSpec:
     histories: bool
     levels: bool
     text: str
-    time_limit_s: float = 300.0  # per case: a unit of N cases may take N times this
+    time_limit_s: float = CASE_TIME_LIMIT_S  # per case: a unit of N cases may take N times this
 
     @property
     def n_cases(self) -> int:
@@ -230,8 +232,9 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
     seed = _number(sweep.get("seed", 0), "sweep.seed", 0, 2**32 - 1, whole=True)
     duration = sweep.get("duration_s")
     if duration is not None:
-        _number(duration, "sweep.duration_s", 0.0, 3600.0, low_open=True)
-    dt = _number(sweep.get("dt_s", DEFAULT_DT_S), "sweep.dt_s", 0.0, 0.0195, low_open=True)
+        _number(duration, "sweep.duration_s", 0.0, MAX_DURATION_S, low_open=True)
+    dt = _number(sweep.get("dt_s", DEFAULT_DT_S), "sweep.dt_s", 0.0, max_step_s(actuator_specs()),
+                 low_open=True)
     batch_size = _number(sweep.get("batch_size", 500), "sweep.batch_size", 1, MAX_BATCH_SIZE, whole=True)
     controllers = _controllers(data.get("controllers", [{"name": "none"}]))
     points = _points(data.get("points", {"names": ["cruise"]}))
@@ -281,7 +284,7 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
         points=points, samples=samples, method=method, derivatives=tuple(sorted(derivatives.items())),
         sensor_noise=tuple(sorted(noise.items())), turbulence=tuple(turbulence),
         histories=bool(output.get("histories", False)), levels=bool(output.get("levels", False)), text=text,
-        time_limit_s=_time_limit(sweep.get("time_limit_s", 300.0)))
+        time_limit_s=_time_limit(sweep.get("time_limit_s", CASE_TIME_LIMIT_S)))
 
 
 def _time_limit(value) -> float:

@@ -2,7 +2,7 @@
 
 For each signal: the percentage difference 100 max|x_jsbsim - x_native| / max|x_native| and the RMS
 difference, both on the change of the signal from its initial value, sample by sample: the JSBSim
-backend's State is JSBSim's next frame (harness.jsbsim_backend), so a surface move reaches both States
+backend's State is JSBSim's next frame (harness.jsbsim.backend), so a surface move reaches both States
 in the same step. A raw JSBSim log (a script's CSV) lags one frame and is compared one frame later
 (``jsbsim_lags``). The native plant runs its default ``full`` equations, since JSBSim resolves gravity
 and kinematics exactly.
@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.flight_points import FlightPoint
+from harness.flight_points import THESIS_POINTS, FlightPoint
 from harness.runner import Result
 
 
@@ -61,7 +61,7 @@ CLOSED_LOOP_TOLERANCES = {
 }
 # closed-loop cases of the default cross-check: (controller, scenario)
 DEFAULT_CLOSED_LOOP = (("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"))
-DEFAULT_POINTS = ("climb", "cruise", "descent", "approach")
+DEFAULT_POINTS = tuple(THESIS_POINTS)
 DEFAULT_SCENARIOS = ("elevator-doublet", "aileron-doublet", "rudder-doublet")
 
 
@@ -116,18 +116,16 @@ def crosscheck(points: Sequence[FlightPoint], scenarios: Sequence[str], controll
                dt_s: float | None = None, aircraft_root_dir=None, duration_s: float | None = None) -> tuple[list[dict], dict]:
     """Run every point x scenario on both backends; the comparison and the runs, by (point, scenario, controller)."""
     from controllers import make_controller
-    from harness.jsbsim_backend import JSBSimBackend
-    from harness.native import DEFAULT_DT_S, NativeBackend
+    from harness.backend import make_backend
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
 
-    dt_s = DEFAULT_DT_S if dt_s is None else dt_s
     cases, runs = [], {}
     for scenario_name in scenarios:
         scenario = scenario_by_name(scenario_name)
-        native = simulate(NativeBackend(dt_s=dt_s), make_controller(controller_name), scenario,
+        native = simulate(make_backend("native", dt_s=dt_s), make_controller(controller_name), scenario,
                           points, duration_s)
-        jsbsim = simulate(JSBSimBackend(dt_s=dt_s, aircraft_root_dir=aircraft_root_dir),
+        jsbsim = simulate(make_backend("jsbsim", dt_s=dt_s, aircraft_root_dir=aircraft_root_dir),
                           make_controller(controller_name), scenario, points, duration_s)
         for point, n, j in zip(points, native, jsbsim):
             case = {"point": point.label, "scenario": scenario_name, "controller": controller_name,

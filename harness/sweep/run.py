@@ -22,21 +22,34 @@ from typing import Callable, Iterator
 import numpy as np
 import pandas as pd
 
-from harness.aircraft_data import TABLE_QUANTITIES
+from harness.plant.aircraft_data import TABLE_QUANTITIES
 from harness.errors import HarnessError
 from harness.metrics import METRIC_KEYS
 from harness.progress import show
-from harness.sweep_spec import Case, SweepSpec
-from harness.sweep_store import ResultStore
+from harness.runner import CASE_TIME_LIMIT_S
+from harness.sweep.spec import Case, SweepSpec
+from harness.sweep.store import ResultStore
 
 WORKER_LOST = "worker lost twice"
 SCHEDULER_TIMEOUT_S = 10.0
 
 
+def max_batch(backend_name: str) -> int | None:
+    """How many cases one unit of this backend may hold (the backend's own limit)."""
+    if backend_name == "jsbsim":
+        from harness.jsbsim.backend import JSBSimBackend
+
+        return JSBSimBackend.max_batch
+    from harness.plant.native import NativeBackend
+
+    return NativeBackend.max_batch
+
+
 def work_units(spec: SweepSpec, skip: set[str] = frozenset()) -> Iterator[tuple[str, list[Case]]]:
     """(unit key, cases) in spec order, lazily; cases already done are left out."""
-    size = spec.batch_size if "jsbsim" not in spec.backends else min(spec.batch_size, 50)
-    for _, group in itertools.groupby(spec.cases(), key=Case.batch_key):
+    limits = {name: max_batch(name) for name in spec.backends}
+    for key, group in itertools.groupby(spec.cases(), key=Case.batch_key):
+        size = min(spec.batch_size, limits[key[0]] or spec.batch_size)
         while True:
             chunk = list(itertools.islice(group, size))
             if not chunk:
@@ -58,7 +71,8 @@ def _record(case: Case, status: str, reason: str | None, metrics: dict) -> dict:
     return row
 
 
-def run_unit(cases: list[Case], levels: bool = False, histories: bool = False, time_limit_s: float = 300.0):
+def run_unit(cases: list[Case], levels: bool = False, histories: bool = False,
+             time_limit_s: float = CASE_TIME_LIMIT_S):
     """Run one work unit: (records, histories or None). A failure is its case's alone: when the batch
     raises, or a controller fails the whole batch (it raised, or blew the time limit), the failed cases are
     run again one by one, and only those that fail alone are recorded as failed, each with its own reason."""
@@ -79,6 +93,7 @@ def run_unit(cases: list[Case], levels: bool = False, histories: bool = False, t
 
 def _run_unit(cases, levels, histories, time_limit_s):
     from controllers import make_controller
+    from harness.backend import make_backend
     from harness.flight_points import FlightPoint
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
@@ -86,22 +101,18 @@ def _run_unit(cases, levels, histories, time_limit_s):
     first = cases[0]
     points = [FlightPoint(c.mach, c.altitude_ft, c.point) for c in cases]
     seeds = [c.seed for c in cases]
+    scales = None
+    if any(c.scales for c in cases):
+        scales = np.ones((len(TABLE_QUANTITIES), len(cases)))
+        for i, case in enumerate(cases):
+            for name, factor in case.scales:
+                scales[TABLE_QUANTITIES.index(name), i] = factor
+    turbulence = "moderate" if first.turbulence == "moderate" else None
     if first.backend == "native":
-        from harness.native import NativeBackend
-        from harness.turbulence import DrydenTurbulence
-
-        scales = None
-        if any(c.scales for c in cases):
-            scales = np.ones((len(TABLE_QUANTITIES), len(cases)))
-            for i, case in enumerate(cases):
-                for name, factor in case.scales:
-                    scales[TABLE_QUANTITIES.index(name), i] = factor
-        turbulence = DrydenTurbulence("moderate", case_seeds=seeds) if first.turbulence == "moderate" else None
-        backend = NativeBackend(dt_s=first.dt_s, turbulence=turbulence, derivative_scales=scales)
+        backend = make_backend("native", dt_s=first.dt_s, turbulence=turbulence, case_seeds=seeds,
+                               derivative_scales=scales)
     else:
-        from harness.jsbsim_backend import JSBSimBackend
-
-        backend = JSBSimBackend(dt_s=first.dt_s, turbulence_seed=first.seed if first.turbulence == "moderate" else None)
+        backend = make_backend("jsbsim", dt_s=first.dt_s, turbulence=turbulence, seed=first.seed)
     controller = make_controller(first.controller, dict(first.params))
     scenario = scenario_by_name(first.scenario)
     results = simulate(backend, controller, scenario, points, first.duration_s,
@@ -125,7 +136,7 @@ def _run_unit(cases, levels, histories, time_limit_s):
 
 
 def _level(case: Case, result) -> int | None:
-    from harness.assessment import equivalent_system_grade
+    from harness.assess.grading import equivalent_system_grade
     from harness.flight_points import FlightPoint
     from harness.scenarios import scenario_by_name
 
@@ -182,14 +193,14 @@ def _preload(spec: SweepSpec) -> None:
     """Import what a unit needs once, here, so that every forked child has it (a child importing them
     anew costs about 0.3 s a unit)."""
     import controllers  # noqa: F401
-    import harness.native  # noqa: F401
+    import harness.plant.native  # noqa: F401
     import harness.runner  # noqa: F401
-    import harness.turbulence  # noqa: F401
+    import harness.plant.turbulence  # noqa: F401
 
     if spec.levels:
-        import harness.assessment  # noqa: F401
+        import harness.assess.report  # noqa: F401
     if "jsbsim" in spec.backends:
-        import harness.jsbsim_backend  # noqa: F401
+        import harness.jsbsim.backend  # noqa: F401
 
 
 UNIT_GRACE_S = 30.0  # wall time a unit may take beyond its cases' own limits before its process is killed

@@ -13,15 +13,18 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.actuators import ACTUATOR_MODELS, ActuatorBank, Surfaces, actuator_specs, max_step_s
-from harness.aircraft_data import ScheduleTable, default_schedule
+from harness.plant.actuators import ACTUATOR_MODELS, ActuatorBank, Surfaces, actuator_specs, max_step_s
+from harness.plant.aircraft_data import ScheduleTable, default_schedule
 from harness.backend import BackendBase
-from harness.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
-from harness.equations import DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, ReferenceArrays, state_rates
+from harness.plant.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
+from harness.plant.equations import (
+    ALTITUDE, DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W, ReferenceArrays,
+    state_rates,
+)
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, reference_conditions
 from harness.state import State, sample_time_s
-from harness.turbulence import DrydenTurbulence
+from harness.plant.turbulence import DrydenTurbulence
 
 DEFAULT_DT_S = 0.01
 
@@ -40,6 +43,7 @@ class NativeBackend(BackendBase):
     """N independent B747 cases in lockstep on numpy arrays (N = 1 is a single run)."""
 
     name = "native"
+    max_batch = None  # numpy arrays: a batch is as large as memory allows (runner.check_work)
 
     def __init__(
         self,
@@ -81,24 +85,21 @@ class NativeBackend(BackendBase):
             return np.array([getattr(r, attr) for r in refs])
 
         self._references = refs
-        self._ref = ReferenceArrays.from_inertias(
-            column("u_fps"), column("w_fps"), column("theta_rad"),
-            column("Ix_slugft2"), column("Iy_slugft2"), column("Iz_slugft2"), column("Ixz_slugft2"),
-        )
+        self._ref = ReferenceArrays.from_references(refs)
         self._actuators = ActuatorBank(self.dt_s, n, self.rudder_variant, self.actuator_model)
         zeros = np.zeros(n)
         self._actuators.reset(Surfaces(zeros, zeros, zeros))
         self._x = np.zeros((N_STATES, n))
-        self._x[7] = self._ref.theta0_rad
-        self._x[9] = np.array([p.altitude_ft for p in points], dtype=float)
+        self._x[THETA] = self._ref.theta0_rad
+        self._x[ALTITUDE] = np.array([p.altitude_ft for p in points], dtype=float)
         self._steps = 0
         if self.turbulence is not None:
-            self.turbulence.reset(self._x[9], column("tas_fps"), self.dt_s)
+            self.turbulence.reset(self._x[ALTITUDE], column("tas_fps"), self.dt_s)
         self._gust = (zeros, zeros, zeros)
         surfaces = Surfaces(zeros, zeros, zeros)
         air = self._air_data(self._x)
         _, w_dot, nz = state_rates(
-            self._x, self.schedule.lookup(air[2], self._x[9]), surfaces, self._ref, gravity_fps2(self._x[9]),
+            self._x, self.schedule.lookup(air[2], self._x[ALTITUDE]), surfaces, self._ref, gravity_fps2(self._x[ALTITUDE]),
             self.equations,
         )
         self._state = self._make_state(air, surfaces, surfaces, w_dot, nz)
@@ -129,11 +130,11 @@ class NativeBackend(BackendBase):
     def _air_data(self, x):
         """Air-relative true airspeed (ft/s), body U, Mach, calibrated airspeed (kt), body W, and the
         air-relative body velocities (with the current gusts)."""
-        big_u = self._ref.u0_fps + x[0]
-        big_w = self._ref.w0_fps + x[2]
-        u_air, v_air, w_air = big_u - self._gust[0], x[1] - self._gust[1], big_w - self._gust[2]
+        big_u = self._ref.u0_fps + x[U]
+        big_w = self._ref.w0_fps + x[W]
+        u_air, v_air, w_air = big_u - self._gust[0], x[V] - self._gust[1], big_w - self._gust[2]
         tas = np.sqrt(u_air * u_air + v_air * v_air + w_air * w_air)
-        temperature, pressure = temperature_pressure(x[9])
+        temperature, pressure = temperature_pressure(x[ALTITUDE])
         mach = tas / speed_of_sound_fps(temperature)
         return tas, big_u, mach, calibrated_airspeed_kts(mach, pressure), big_w, (u_air, v_air, w_air)
 
@@ -144,18 +145,18 @@ class NativeBackend(BackendBase):
         return State.from_fields(
             time_s=np.full(n, sample_time_s(self._steps, self.dt_s)),
             u_fps=big_u,
-            v_fps=x[1],
+            v_fps=x[V],
             w_fps=big_w,
-            u_pert_fps=x[0],
-            w_pert_fps=x[2],
-            p_rad_s=x[3],
-            q_rad_s=x[4],
-            r_rad_s=x[5],
-            phi_rad=x[6],
-            theta_rad=x[7],
-            psi_rad=x[8],
-            theta_pert_rad=x[7] - self._ref.theta0_rad,
-            altitude_ft=x[9],
+            u_pert_fps=x[U],
+            w_pert_fps=x[W],
+            p_rad_s=x[P],
+            q_rad_s=x[Q],
+            r_rad_s=x[R],
+            phi_rad=x[PHI],
+            theta_rad=x[THETA],
+            psi_rad=x[PSI],
+            theta_pert_rad=x[THETA] - self._ref.theta0_rad,
+            altitude_ft=x[ALTITUDE],
             tas_fps=tas,
             mach=mach,
             vc_kts=vc,

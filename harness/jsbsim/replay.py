@@ -1,6 +1,6 @@
 """Run a JSBSim script (scripts/*.xml) and replay its logged surface commands on the native plant.
 
-The script's CSV must log the columns of harness.jsbsim_scripts.SCRIPT_OUTPUTS (its own scripts do).
+The script's CSV must log the columns of harness.jsbsim.scripts.SCRIPT_OUTPUTS (its own scripts do).
 The native plant starts at the trim of the script's initial Mach and altitude (read from the first
 CSV row) and is driven by the script's surface commands; the two are compared as in the cross-check.
 """
@@ -13,24 +13,30 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from controllers.base import Controller
-from harness.actuators import Surfaces
+from harness.state import Surfaces
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
-from harness.jsbsim_scripts import SCRIPT_OUTPUTS
-from harness.runner import Result
+from harness.jsbsim.scripts import SCRIPT_OUTPUTS
+from harness.runner import MAX_DURATION_S, Result
 
 
-class ReplayController(Controller):
-    """Surface commands read from a recorded history, sample by sample (no feedback)."""
+class ReplayController:
+    """Surface commands read from a recorded history, sample by sample (no feedback); a controller in the
+    runner's sense (harness.state.ControllerLike)."""
 
     name = "replay"
     description = "surface commands replayed from a recorded history"
 
     def __init__(self, time_s: np.ndarray, commands: Surfaces):
-        super().__init__()
+        self.params: dict = {}
         self._time_s = np.asarray(time_s)
         self._commands = commands
+
+    def reset(self, state, dt_s: float) -> None:
+        pass
+
+    def signals(self) -> dict:
+        return {}
 
     def update(self, t_s, state, command) -> Surfaces:
         k = min(int(np.searchsorted(self._time_s, t_s - 1e-9)), len(self._time_s) - 1)
@@ -38,7 +44,6 @@ class ReplayController(Controller):
         return Surfaces(*(ones * c[k] for c in self._commands))
 
 
-MAX_SCRIPT_DURATION_S = 3600.0
 MAX_SCRIPT_DT_S = 0.1
 
 
@@ -72,9 +77,9 @@ def validate_script(script: Path, out_dir: Path) -> None:
         if not 0.0 < dt <= MAX_SCRIPT_DT_S:
             raise HarnessError(f"The script {script} asks for dt = {dt:g} s; accepted: above 0 and at most "
                                f"{MAX_SCRIPT_DT_S:g} s.")
-        if not 0.0 < end - start <= MAX_SCRIPT_DURATION_S:
+        if not 0.0 < end - start <= MAX_DURATION_S:
             raise HarnessError(f"The script {script} runs from {start:g} to {end:g} s; accepted: a run of more than 0 "
-                               f"and at most {MAX_SCRIPT_DURATION_S:g} s.")
+                               f"and at most {MAX_DURATION_S:g} s.")
     root = out_dir.resolve()
     for output in tree.iter("output"):
         name = output.get("name", "")
@@ -87,7 +92,7 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
     """Run the script in JSBSim in a child process (after the aircraft passed its own child-process check and
     the script passed validate_script); its CSV output."""
     from harness.containment import run_contained
-    from harness.jsbsim_backend import validate_aircraft_root
+    from harness.jsbsim.backend import validate_aircraft_root
 
     script = Path(script).resolve()
     if not script.is_file():
@@ -95,7 +100,7 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
     validate_aircraft_root(root)
     out_dir.mkdir(parents=True, exist_ok=True)
     validate_script(script, out_dir)
-    outcome = run_contained(_run_in_jsbsim, (script, root, out_dir), time_limit_s=MAX_SCRIPT_DURATION_S)
+    outcome = run_contained(_run_in_jsbsim, (script, root, out_dir), time_limit_s=MAX_DURATION_S)
     if outcome.failure is not None:
         reason = outcome.failure.split(": ", 1)[-1] if outcome.failure.startswith("HarnessError") else outcome.failure
         raise HarnessError(reason if outcome.failure.startswith("HarnessError") else
@@ -111,7 +116,7 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
 
 
 def _run_in_jsbsim(script: Path, root: Path, out_dir: Path) -> None:
-    from harness.jsbsim_backend import _quiet_jsbsim
+    from harness.jsbsim.backend import _quiet_jsbsim
 
     jsbsim = _quiet_jsbsim()
     fdm = jsbsim.FGFDMExec(str(root))
@@ -142,9 +147,9 @@ def script_result(frame: pd.DataFrame, script: Path) -> Result:
 
 def check_script(script: Path, root: Path | None = None, out_dir: Path | None = None) -> tuple[dict, Result, Result]:
     """Run the script, replay it on the native plant, compare: (case, native result, script result)."""
-    from harness.aircraft_data import aircraft_root
-    from harness.crosscheck import compare_results
-    from harness.native import NativeBackend
+    from harness.plant.aircraft_data import aircraft_root
+    from harness.jsbsim.crosscheck import compare_results
+    from harness.backend import make_backend
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
 
@@ -159,7 +164,7 @@ def check_script(script: Path, root: Path | None = None, out_dir: Path | None = 
     commands = Surfaces(*(d[f"{s}_cmd_rad"].to_numpy()[1:] for s in ("elevator", "aileron", "rudder")))
     replay = ReplayController(d["time_s"].to_numpy()[:-1], commands)
     duration_s = float(round(d["time_s"].iloc[-1], 9))
-    native = simulate(NativeBackend(dt_s=dt), replay, scenario_by_name("trim-hold"), [point],
+    native = simulate(make_backend("native", dt_s=dt), replay, scenario_by_name("trim-hold"), [point],
                       duration_s)[0]
     case = {"point": point.label, "scenario": Path(script).name, "controller": "replay",
             **compare_results(native, scripted, jsbsim_lags=True)}

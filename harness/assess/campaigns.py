@@ -26,16 +26,15 @@ import pandas as pd
 
 from controllers import make_controller
 from controllers.base import Controller
-from harness.disturbance import add_true_disturbance
+from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
-from harness.flight_points import FlightPoint, point_at, point_by_name
-from harness.runner import Result, result_metrics, simulate
+from harness.flight_points import THESIS_POINTS, FlightPoint, parse_point
+from harness.runner import CASE_TIME_LIMIT_S, Result, result_metrics, simulate
 from harness.scenarios import scenario_by_name
 
-FOUR_POINTS = ("climb", "cruise", "descent", "approach")
+FOUR_POINTS = tuple(THESIS_POINTS)  # thesis Table 7.3
 CHAPTER_8_CRUISE = "cruise-ch8"
 STEP_WINDOW_S = 10.0  # graded window after a step where the thesis states none (module docstring)
-CASE_TIME_LIMIT_S = 300.0  # wall time a case may take before a blocking controller is stopped
 APPENDIX_C_POINTS = ("FC5", "FC6", "FC7", "FC8", "FC9", "FC10")
 
 
@@ -80,19 +79,8 @@ def _s(label, controller, scenario, points, turbulence=False, **params) -> Serie
 
 
 def points_of(names) -> list[FlightPoint]:
-    """Flight points from names or MACH/ALTITUDE_FT."""
-    points = []
-    for name in names:
-        if "/" not in name:
-            points.append(point_by_name(name))
-            continue
-        try:
-            mach, altitude_ft = (float(x) for x in name.split("/"))
-        except ValueError:
-            raise HarnessError(f"Flight point '{name}' is neither a named point nor MACH/ALTITUDE_FT "
-                               "(e.g. 0.8/40000).") from None
-        points.append(point_at(mach, altitude_ft))
-    return points
+    """Flight points from names or MACH/ALTITUDE_FT (harness.flight_points.parse_point)."""
+    return [parse_point(name) for name in names]
 
 
 NDI_KINDS = ("p", "pi", "rq", "tracking")

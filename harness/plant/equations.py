@@ -32,13 +32,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.aircraft_data import TABLE_QUANTITIES
+from harness.plant.aircraft_data import TABLE_QUANTITIES
 
 EQUATION_VARIANTS = ("thesis", "full")
 # the default everywhere: it reproduces CR-2144's printed modes and is what the JSBSim twin computes
 DEFAULT_EQUATIONS = "full"
 STATE_NAMES = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "altitude")
 N_STATES = len(STATE_NAMES)
+# named rows of the state vector: x[THETA] rather than x[7]
+U, V, W, P, Q, R, PHI, THETA, PSI, ALTITUDE = range(N_STATES)
 _ROW = {name: i for i, name in enumerate(TABLE_QUANTITIES)}
 
 
@@ -60,6 +62,15 @@ class ReferenceArrays:
     # thesis (6.21): q-dot coupling, ((Iz - Ix) p r + Ixz (r^2 - p^2)) / Iy
     q_pr: np.ndarray
     q_rr_pp: np.ndarray
+
+    @classmethod
+    def from_references(cls, references) -> "ReferenceArrays":
+        """One column per reference condition (harness.flight_points.ReferenceCondition): the trim of each case."""
+        def column(name):
+            return np.array([getattr(r, name) for r in references], dtype=float)
+
+        return cls.from_inertias(*(column(name) for name in ("u_fps", "w_fps", "theta_rad", "Ix_slugft2", "Iy_slugft2",
+                                                             "Iz_slugft2", "Ixz_slugft2")))
 
     @classmethod
     def from_inertias(cls, u0, w0, theta0, ix, iy, iz, ixz) -> "ReferenceArrays":

@@ -3,7 +3,7 @@
 Columns: claim, thesis_section, thesis_value, ours_value, unit, difference, reason. A claim given as a
 bound ("within 2 %", "less than 0.05") has the bound as its value and ``difference`` says whether ours
 keeps it; ``reason`` explains, in one line, a claim that ours does not match. A claim that holds over one
-window and not another says which window it was read over (see harness.campaigns on windows).
+window and not another says which window it was read over (see harness.assess.campaigns on windows).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from harness.campaigns import APPENDIX_C_POINTS, CAMPAIGNS, CHAPTER_8_CRUISE, FOUR_POINTS, CampaignRuns
+from harness.assess.campaigns import APPENDIX_C_POINTS, CAMPAIGNS, CHAPTER_8_CRUISE, FOUR_POINTS, CampaignRuns
 
 _COLUMNS = ["claim", "thesis_section", "thesis_value", "ours_value", "unit", "difference", "reason"]
 NOT_RUN = "not run in this assessment"
@@ -343,7 +343,7 @@ def equation_variant_claims() -> list[dict]:
     The thesis printed its equations, not these modes: the 'thesis' value is what its printed (6.22) gives
     on CR-2144's data, 'ours' what the full equations give, with CR-2144's own printed mode where at hand.
     """
-    from harness.aircraft_data import read_printed_modes
+    from harness.plant.aircraft_data import read_printed_modes
     from harness.flight_points import point_by_name
     from harness.linear import lateral_modes, linearise
 

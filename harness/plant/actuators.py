@@ -12,43 +12,17 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from scipy import signal
 
-from harness.aircraft_data import read_actuators, read_rudder_limit_schedule
+from harness.plant.aircraft_data import read_actuators, read_rudder_limit_schedule
 from harness.errors import HarnessError
+from harness.state import Surfaces
 from harness.units import RAD_PER_DEG
 
 SURFACES = ("elevator", "aileron", "rudder")
 RUDDER_VARIANTS = ("thesis", "ferreres1999")
-
-
-class Surfaces(NamedTuple):
-    """Surface deflections (or commands) in rad, each an array of shape (N,)."""
-
-    elevator_rad: np.ndarray
-    aileron_rad: np.ndarray
-    rudder_rad: np.ndarray
-
-    def for_cases(self, n_cases: int) -> "Surfaces":
-        """Each surface as a float array of shape (N,); a scalar or a single value serves every case.
-
-        (np.broadcast_to would do, but costs ten times more per call, which shows at N = 1.)
-        """
-        arrays = []
-        for value in self:
-            if isinstance(value, np.ndarray) and value.shape == (n_cases,) and value.dtype == np.float64:
-                arrays.append(value)
-                continue
-            array = np.asarray(value, dtype=float)
-            if array.shape != (n_cases,):
-                if array.size != 1:
-                    raise ValueError(f"a surface command of shape {array.shape} for {n_cases} cases")
-                array = np.full(n_cases, float(array.reshape(-1)[0]))
-            arrays.append(array)
-        return Surfaces(*arrays)
 
 
 def clamp(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:

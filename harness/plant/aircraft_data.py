@@ -56,7 +56,7 @@ def aircraft_root() -> Path:
     Inside an installed wheel the data sits at ``harness/aircraft/``; in a checkout it sits at the
     repository root beside ``harness/``.
     """
-    package_dir = Path(__file__).resolve().parent
+    package_dir = Path(__file__).resolve().parents[1]  # harness/, this module being harness/plant/
     for root in (package_dir, package_dir.parent):
         if (root / "aircraft" / AIRCRAFT_NAME / "derivatives.csv").is_file():
             return root

@@ -4,7 +4,7 @@ One FGFDMExec per case and per run (a model is never reloaded into an FDM), ``se
 model is loaded, JSBSim's console quiet. A user-supplied aircraft root is first loaded in a child
 process, because some malformed files abort the process that loads them; its errors come back as
 one sentence. The state is read through property nodes; the body rates are given relative to the
-level-flight pitch rate q0 of the round Earth (see harness.jsbsim_model), as the aerodynamics see them.
+level-flight pitch rate q0 of the round Earth (see harness.jsbsim.model), as the aerodynamics see them.
 """
 
 from __future__ import annotations
@@ -18,20 +18,20 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.actuators import Surfaces, actuator_specs
-from harness.aircraft_data import AIRCRAFT_NAME, aircraft_root
+from harness.plant.actuators import Surfaces, actuator_specs
+from harness.plant.aircraft_data import AIRCRAFT_NAME, aircraft_root
 from harness.backend import BackendBase
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
-from harness.jsbsim_model import (
+from harness.jsbsim.model import (
     COMMAND_PROPERTIES,
     EARTH_RADIUS_FT,
     POSITION_PROPERTIES,
     RUDDER_LIMIT_PROPERTY,
 )
-from harness.native import DEFAULT_DT_S, check_step
+from harness.plant.native import DEFAULT_DT_S, check_step
 from harness.state import State, sample_time_s
-from harness.turbulence import MODERATE_U20_FPS
+from harness.plant.turbulence import MODERATE_U20_FPS
 
 # JSBSim properties read every step, in this order: the integrated states (u v w p q r phi theta psi h),
 # their derivatives as JSBSim will integrate them in the next frame, then the rest of the State
@@ -58,10 +58,8 @@ JSBSIM_TURBULENCE = {"atmosphere/turb-type": 4.0, "atmosphere/turbulence/milspec
 
 
 def _quiet_jsbsim():
-    try:
-        import jsbsim
-    except ImportError:
-        raise HarnessError("The JSBSim backend needs the jsbsim package; install it with pip install jsbsim.") from None
+    import jsbsim
+
     jsbsim.FGJSBBase().debug_lvl = 0
     return jsbsim
 
@@ -95,7 +93,8 @@ def _validate(root: str, aircraft_file: str, mtime_ns: int) -> None:
     if done.returncode == 3:
         raise HarnessError(f"JSBSim could not load the aircraft file {aircraft_file}.")
     if done.returncode < 0:
-        raise HarnessError(f"JSBSim crashed (signal {-done.returncode}) loading the aircraft file {aircraft_file}; the file is malformed.")
+        raise HarnessError(f"JSBSim crashed (signal {-done.returncode}) loading the aircraft file {aircraft_file}; "
+                           "the file is malformed.")
     lines = [line.strip() for line in done.stderr.strip().splitlines() if line.strip()]
     reason = lines[-1] if lines else f"exit status {done.returncode}"
     raise HarnessError(f"JSBSim refused the aircraft file {aircraft_file}: {reason}")
@@ -106,15 +105,16 @@ def validate_aircraft_root(root: Path) -> Path:
     root = Path(root).resolve()
     aircraft_file = root / "aircraft" / AIRCRAFT_NAME / f"{AIRCRAFT_NAME}.xml"
     if not aircraft_file.is_file():
-        raise HarnessError(f"No JSBSim aircraft at {aircraft_file}; --aircraft-root must hold aircraft/{AIRCRAFT_NAME}/{AIRCRAFT_NAME}.xml.")
-    from harness.scripted import refuse_entities
+        raise HarnessError(f"No JSBSim aircraft at {aircraft_file}; --aircraft-root must hold "
+                           f"aircraft/{AIRCRAFT_NAME}/{AIRCRAFT_NAME}.xml.")
+    from harness.jsbsim.replay import refuse_entities
 
-    for path in aircraft_file.parent.glob("*.xml"):
+    for path in aircraft_file.parent.rglob("*.xml"):
         try:
             refuse_entities(path, path.read_text(encoding="utf-8", errors="replace"))
         except OSError as exc:
             raise HarnessError(f"Cannot read the aircraft file {path}: {exc.strerror}.") from None
-    newest = max(p.stat().st_mtime_ns for p in aircraft_file.parent.glob("*.xml"))
+    newest = max(p.stat().st_mtime_ns for p in aircraft_file.parent.rglob("*.xml"))
     _validate(str(root), str(aircraft_file), newest)
     return root
 
@@ -137,6 +137,7 @@ class JSBSimBackend(BackendBase):
     """N cases, one FGFDMExec each, stepped in turn."""
 
     name = "jsbsim"
+    max_batch = 50  # one FGFDMExec per case, stepped in turn: a sweep unit holds at most this many
 
     def __init__(self, dt_s: float = DEFAULT_DT_S, aircraft_root_dir: Path | str | None = None,
                  turbulence_seed: int | None = None):

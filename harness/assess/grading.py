@@ -1,0 +1,219 @@
+"""Grading: every response of the campaigns against the criteria, and the tables built from the verdicts.
+
+``grade`` turns the runs into one row per campaign, series and point: the metrics over the campaign's
+window, the verdicts of Table 7.2 (against the steady state), of the steady-state error and of the civil
+requirements, each with its reason, the LOES short-period level, the dropback of a pulse, and the same
+verdicts over the whole run. The bare aircraft's levels, the levels map, the window-dependent verdicts,
+the grades the thesis's Table 5.1 would change, the JSBSim disagreements and the summary come from it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from harness.assess import criteria
+from harness.assess.campaigns import (
+    APPENDIX_C_POINTS,
+    CAMPAIGNS,
+    FOUR_POINTS,
+    CampaignRuns,
+    graded_window_s,
+    metrics_table,
+    points_of,
+)
+from harness.flight_points import reference_condition
+from harness.plant.aircraft_data import default_schedule
+from harness.plant.atmosphere import gravity_fps2
+from harness.runner import result_metrics
+from harness.scenarios import scenario_by_name
+
+# points flown in the terminal flight phase (MIL-F-8785C Category C); all others are Category B
+CATEGORY_C_POINTS = ("approach", "FC1", "FC2")
+DISAGREEMENT = {"rise_time_s": 0.1, "settling_time_5pct_s": 0.2, "overshoot_pct": 1.0, "steady_state_error_pct": 1.0}
+
+
+def flight_phase_category(point_name: str) -> str:
+    return "C" if point_name in CATEGORY_C_POINTS else "B"
+
+
+def n_alpha_at(point) -> float:
+    ref = reference_condition(point)
+    derivatives = default_schedule().lookup_named(point.mach, point.altitude_ft)
+    return criteria.n_alpha_g_rad(derivatives["Zw"], derivatives["Zwdot"], ref.u_fps,
+                                  float(gravity_fps2(point.altitude_ft)))
+
+
+def _verdict_columns(prefix: str, verdict: criteria.Verdict) -> dict:
+    return {**{f"{prefix}_{k}": v for k, v in verdict.items.items()}, f"{prefix}_pass": verdict.passed,
+            f"{prefix}_reason": verdict.reason}
+
+
+def grade(names, runs: CampaignRuns) -> pd.DataFrame:
+    """The metrics table with the verdicts: Table 7.2 (``t72_*``, against the steady state), the
+    steady-state error against the demand (``sse_*``), the civil requirements (``civil_*``), each with the
+    reason it failed, the LOES short-period level, the dropback of a pulse, and, for step runs graded over
+    a shorter window than the run, the same verdicts over the whole run (``long_*``)."""
+    table = metrics_table(names, runs)
+    extra = []
+    for name in names:
+        campaign = CAMPAIGNS[name]
+        for series in campaign.series:
+            scenario = scenario_by_name(series.scenario)
+            tracking = scenario.tracking
+            for point_name, point, result in zip(series.points, points_of(series.points), runs.results[series.key()]):
+                duration = result.metadata["duration_s"]
+                window = graded_window_s(campaign, scenario, duration)
+                m = result_metrics(result.data, scenario, duration, window)
+                row = {**_verdict_columns("t72", criteria.table_7_2(m)),
+                       **_verdict_columns("sse", criteria.steady_state_error(m))}
+                d = result.data
+                inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
+                amplitude = scenario.amplitude_rad()
+                if inside.sum() >= 3:
+                    civil = criteria.civil_requirements(
+                        d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
+                        point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
+                        m["control_activity_pct"] if series.turbulence else None)
+                else:
+                    civil = criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
+                row.update(_verdict_columns("civil", civil))
+                full_run = scenario.metric_window_s(duration)
+                if scenario.shape == "step" and window != full_run:
+                    long = result_metrics(d, scenario, duration, full_run)
+                    row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
+                               long_steady_state_error_pct=long["steady_state_error_pct"],
+                               long_t72_pass=criteria.table_7_2(long).passed,
+                               long_sse_pass=criteria.steady_state_error(long).passed)
+                if inside.sum() >= 3:
+                    row.update(_equivalent_system(series, point, point_name, d, inside, amplitude, tracking.signal))
+                if series.scenario == "q-pulse" and result.status == "ok":
+                    row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
+                                                 d["theta_pert_rad"].to_numpy(), window[1]))
+                extra.append(row)
+    return pd.concat([table, pd.DataFrame(extra)], axis=1)
+
+
+def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:
+    """The LOES grade of a q-step series (nothing for other scenarios or under turbulence)."""
+    if series.scenario != "q-step" or series.turbulence:
+        return {}
+    return equivalent_system_grade(data["time_s"][inside].to_numpy(), data[signal][inside].to_numpy(), amplitude,
+                                   point, point_name)
+
+
+def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, point_name: str) -> dict:
+    """LOES fit of a pitch-rate step (from its start) and its MIL-F-8785C short-period level (and the level
+    the thesis's Table 5.1 damping minima would give)."""
+    y = (q_rad_s - q_rad_s[0]) / amplitude_rad_s
+    if not np.all(np.isfinite(y)) or len(time_s) < 100:
+        return {}
+    fit = criteria.fit_equivalent_system(time_s, y)
+    n_alpha = n_alpha_at(point)
+    category = flight_phase_category(point_name)
+    return {"loes_zeta": fit.zeta, "loes_omega_rad_s": fit.omega_rad_s, "loes_delay_s": fit.delay_s,
+            "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error, "category": category,
+            "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category),
+            "short_period_level_thesis_table_5_1": criteria.short_period_level(
+                fit.zeta, fit.omega_rad_s, n_alpha, category, "thesis-table-5.1")}
+
+
+def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
+    """MIL-F-8785C levels of the bare aircraft's modes at the points (linearised native plant)."""
+    from harness.flight_points import point_by_name
+    from harness.linear import lateral_modes, linearise, longitudinal_modes
+
+    rows = []
+    for name in point_names:
+        point = point_by_name(name)
+        longitudinal, lateral = linearise(point)
+        lon, lat = longitudinal_modes(longitudinal), lateral_modes(lateral)
+        category = flight_phase_category(name)
+        sp = lon["short_period"]
+        n_alpha = n_alpha_at(point)
+        rows.append({
+            "point": name, "category": category,
+            "short_period_zeta": sp["zeta"], "short_period_omega_rad_s": sp["omega_rad_s"],
+            "cap_1_s2": sp["omega_rad_s"] ** 2 / n_alpha,
+            "short_period_level": criteria.short_period_level(sp["zeta"], sp["omega_rad_s"], n_alpha, category),
+            "phugoid_level": criteria.phugoid_level(lon["phugoid"]["zeta"], lon["phugoid"]["omega_rad_s"]),
+            "dutch_roll_level": criteria.dutch_roll_level(lat["dutch_roll"]["zeta"], lat["dutch_roll"]["omega_rad_s"],
+                                                          category),
+            "roll_mode_level": criteria.roll_mode_level(-1.0 / lat["roll"]["eigenvalue_1_s"]),
+            "spiral_level": criteria.spiral_level(lat["spiral"]["eigenvalue_1_s"], category),
+            "short_period_level_thesis_table_5_1": criteria.short_period_level(
+                sp["zeta"], sp["omega_rad_s"], n_alpha, category, "thesis-table-5.1"),
+        })
+    return pd.DataFrame(rows)
+
+
+def window_dependent_verdicts(graded: pd.DataFrame) -> pd.DataFrame:
+    """Step runs whose Table 7.2 or steady-state-error verdict differs between the graded window and the
+    whole run."""
+    if "long_t72_pass" not in graded:
+        return pd.DataFrame()
+    rows = graded[graded["long_t72_pass"].notna()]
+    differ = rows[(rows["t72_pass"] != rows["long_t72_pass"].astype(bool))
+                  | (rows["sse_pass"] != rows["long_sse_pass"].astype(bool))]
+    return differ[["campaign", "series", "point", "window_s", "t72_pass", "sse_pass", "steady_state_error_pct",
+                   "long_window_s", "long_t72_pass", "long_sse_pass", "long_steady_state_error_pct"]]
+
+
+def table_5_1_changes(graded: pd.DataFrame, bare: pd.DataFrame) -> pd.DataFrame:
+    """Every short-period grade that the thesis's Table 5.1 damping minima would change."""
+    rows = []
+    if "short_period_level_thesis_table_5_1" in graded:
+        loes = graded[graded["short_period_level"].notna()]
+        changed = loes[loes["short_period_level"] != loes["short_period_level_thesis_table_5_1"]]
+        for _, row in changed.iterrows():
+            rows.append({"source": f"{row['campaign']}: {row['series']}", "point": row["point"],
+                         "category": row["category"], "zeta": row["loes_zeta"],
+                         "level_mil_f_8785c": int(row["short_period_level"]),
+                         "level_thesis_table_5_1": int(row["short_period_level_thesis_table_5_1"])})
+    for _, row in bare[bare["short_period_level"] != bare["short_period_level_thesis_table_5_1"]].iterrows():
+        rows.append({"source": "bare aircraft", "point": row["point"], "category": row["category"],
+                     "zeta": row["short_period_zeta"], "level_mil_f_8785c": int(row["short_period_level"]),
+                     "level_thesis_table_5_1": int(row["short_period_level_thesis_table_5_1"])})
+    return pd.DataFrame(rows, columns=["source", "point", "category", "zeta", "level_mil_f_8785c",
+                                       "level_thesis_table_5_1"])
+
+
+def levels_map(graded: pd.DataFrame) -> pd.DataFrame:
+    """Short-period level (1-4) per controller (its thesis defaults) and flight point."""
+    picked = graded[graded["campaign"].isin(["best-of-each", "smc-four-points", "do-smc-p-term", "ndi-design-points",
+                                             "appendix-c"])]
+    picked = picked[picked["series"].str.contains("designed at cruise") | (picked["campaign"] != "ndi-design-points")]
+    if "short_period_level" not in picked:
+        return pd.DataFrame()
+    table = picked.pivot_table(index="controller", columns="point", values="short_period_level", aggfunc="first")
+    order = [p for p in (*FOUR_POINTS, *APPENDIX_C_POINTS) if p in table.columns]
+    return table[order]
+
+
+def disagreements(graded: pd.DataFrame, native: pd.DataFrame) -> pd.DataFrame:
+    """Series and points where the JSBSim and native metrics differ by more than DISAGREEMENT."""
+    keys = ["campaign", "series", "point"]
+    merged = graded.merge(native, on=keys, suffixes=("_jsbsim", "_native"))
+    rows = []
+    for _, row in merged.iterrows():
+        if row["status_jsbsim"] != row["status_native"]:
+            rows.append({**{k: row[k] for k in keys}, "metric": "status", "jsbsim": row["status_jsbsim"],
+                         "native": row["status_native"]})
+        for metric, limit in DISAGREEMENT.items():
+            a, b = row[f"{metric}_jsbsim"], row[f"{metric}_native"]
+            if (a is None) != (b is None) or (a is not None and b is not None and abs(a - b) > limit):
+                rows.append({**{k: row[k] for k in keys}, "metric": metric, "jsbsim": a, "native": b})
+    return pd.DataFrame(rows, columns=[*keys, "metric", "jsbsim", "native"])
+
+
+def summary_table(graded: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for name, group in graded.groupby("campaign", sort=False):
+        rows.append({"campaign": name, "figures": CAMPAIGNS[name].figures, "runs": len(group),
+                     "ok": int((group["status"] == "ok").sum()),
+                     "table_7_2_pass": int(group["t72_pass"].sum()),
+                     "steady_state_error_pass": int(group["sse_pass"].sum()),
+                     "civil_pass": int(group["civil_pass"].sum()),
+                     "median_rise_s": group["rise_time_s"].median(),
+                     "median_overshoot_pct": group["overshoot_pct"].median()})
+    return pd.DataFrame(rows)

@@ -1,0 +1,209 @@
+"""The assessment's report: index.html, report.md and the CSV tables, and ``assess``, which runs, grades
+and reports.
+
+``assess`` runs the named campaigns (all by default) on one backend, grades every response
+(harness.assess.grading), draws one figure per campaign (harness.assess.figures), and writes the report,
+the metric tables as CSV and ``thesis_vs_ours.csv``. On the JSBSim backend the native plant runs the same
+series and the report lists where the two disagree.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+import re
+from pathlib import Path
+from typing import Callable
+
+import pandas as pd
+
+from harness.assess import criteria
+from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns
+from harness.assess.figures import campaign_figure, cstar_figure
+from harness.assess.grading import (
+    disagreements,
+    grade,
+    levels_map,
+    open_loop_levels,
+    summary_table,
+    table_5_1_changes,
+    window_dependent_verdicts,
+)
+
+
+def plant_description(runs: CampaignRuns) -> str:
+    """Which plant and equations produced the runs, read from the runs' own metadata."""
+    variants = sorted({r.metadata["backend"].get("equations", "-") for results in runs.results.values()
+                       for r in results})
+    names = sorted({r.metadata["backend"]["name"] for results in runs.results.values() for r in results})
+    if names == ["jsbsim"]:
+        return "JSBSim (gravity and Euler kinematics resolved exactly, as the native 'full' equations)"
+    text = {"full": "the full equations (exact gravity and Euler kinematics; CR-2144's modes)",
+            "thesis": "the thesis's (6.21)-(6.22) as printed (small-angle gravity and kinematics)"}
+    return "native plant on " + " and ".join(text.get(v, v) for v in variants)
+
+
+def definitions_text(plant: str) -> list[str]:
+    """The paragraphs saying how every verdict of the report is defined."""
+    return [
+        f"Plant: {plant}. Points: Table 7.3's climb (M 0.76, 25,000 ft), cruise (M 0.85, 36,000 ft), descent "
+        "(M 0.5, 20,000 ft) and approach (M 0.25, 8,000 ft); `cruise-ch8` is chapter 8's cruise, M 0.85 at "
+        "40,000 ft (thesis 8.2.2-8.2.3), where the chapter-8 laws are designed and their cruise campaigns fly; "
+        "FC5-FC10 are CR-2144's conditions.",
+        "Table 7.2 (`t72_pass`): delay <= 2.6 s, 10-90 % rise <= 5 s, peak time <= 5.3 s, 5 % settling <= 16.7 s, "
+        "overshoot <= 37 %, each against the response's own steady-state value as the table defines them "
+        "(python-control's step_info convention: the final value is the last sample of the window). A "
+        "response has a steady state when it stays within 5 % of its final value over the last quarter of the "
+        "window; without one, or with any item undefined, it fails (`t72_reason`). The tracking metrics "
+        "(`rise_time_s`, `overshoot_pct`, `steady_state_error_pct`, ...) are against the demand.",
+        f"Steady-state error (`sse_pass`): |error| against the demand <= {criteria.STEADY_STATE_ERROR_LIMIT_PCT:g} "
+        "% in a window where the response has a steady state (thesis 9.5, 9.6.1). Civil (`civil_pass`, thesis "
+        "7.5): against the demand, rise < 5 s, 1 % settling < 20 s, overshoot < 5 % above 305 m (30 % below), "
+        "mean elevator rate < 33 % of the maximum under moderate turbulence; a response that never rises or "
+        "never settles fails.",
+        "Windows: each campaign's graded window is in the table below (`window_s`, seconds after the step; a "
+        "pulse is graded over its 5 s plateau and its return is the dropback). Step runs last 30 s and are also "
+        "graded over the whole run (`long_*`); the verdicts that differ between the two windows are tabled.",
+        "Short-period level: a low-order equivalent system fitted to the first 10 s of each q-step, graded by "
+        "MIL-F-8785C Class III damping (Table IV) and CAP (Figures 1-3) with n/alpha = -Zw U0 / ((1 - Zwdot) g); "
+        "Category C at approach and FC1-FC2, B elsewhere. The thesis's Table 5.1 prints other damping minima "
+        "(Category C 0.5 / 0.35 / 0.25); the grades they would change are tabled.",
+    ]
+
+
+def _section(md: list, body: list, title: str, paragraphs: list[str], frame: pd.DataFrame | None = None,
+             index: bool = False, empty: str = "None.") -> None:
+    """One report section, in both the Markdown and the HTML."""
+    md += [f"## {title}", "", *[f"{p}\n" for p in paragraphs]]
+    body += [f"<h2>{html.escape(title)}</h2>", *[f"<p>{html.escape(p)}</p>" for p in paragraphs]]
+    if frame is not None:
+        md += [markdown_table(frame, index=index) if len(frame) else empty, ""]
+        body += [frame.to_html(index=index, float_format="%.3g") if len(frame) else f"<p>{empty}</p>"]
+
+
+def file_stem(name: str) -> str:
+    """A campaign name as a file name that works on every system: an outside controller's campaign
+    ('outside:path/to/file.py:Class') keeps only letters, digits, '.', '_' and '-'."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "campaign"
+
+
+def markdown_table(frame: pd.DataFrame, index: bool = False) -> str:
+    """A GitHub-style Markdown table (pandas' to_markdown needs an extra package)."""
+    frame = frame.reset_index() if index else frame
+
+    def cell(value) -> str:
+        if isinstance(value, float):
+            return "-" if math.isnan(value) else f"{value:.4g}"
+        return "-" if value is None else str(value).replace("|", "/")
+
+    header = "| " + " | ".join(str(c) for c in frame.columns) + " |"
+    rule = "|" + "---|" * len(frame.columns)
+    rows = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join([header, rule, *rows])
+
+
+def _image_tag(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}" style="max-width:100%">'
+
+
+def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs: CampaignRuns,
+                 claims: pd.DataFrame, disagreement: pd.DataFrame | None) -> dict[str, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"metrics": out / "metrics.csv", "claims": out / "thesis_vs_ours.csv", "levels": out / "levels.csv"}
+    graded.to_csv(files["metrics"], index=False)
+    claims.to_csv(files["claims"], index=False)
+    levels = levels_map(graded)
+    levels.to_csv(files["levels"])
+    bare = open_loop_levels()
+    files["open_loop_levels"] = out / "open_loop_levels.csv"
+    bare.to_csv(files["open_loop_levels"], index=False)
+    if disagreement is not None:
+        files["disagreements"] = out / "disagreements.csv"
+        disagreement.to_csv(files["disagreements"], index=False)
+    figures = {}
+    for name in names:
+        campaign = CAMPAIGNS[name]
+        stem = file_stem(name)
+        figures[name] = [campaign_figure(name, runs, out / f"{stem}.png")]
+        if campaign.extra_signal:
+            figures[name].append(campaign_figure(name, runs, out / f"{stem}_{campaign.extra_signal}.png",
+                                                 campaign.extra_signal, campaign.extra_truth))
+        if name == "best-of-each":
+            figures[name].append(cstar_figure(runs, name, out / f"{stem}_cstar.png"))
+    summary = summary_table(graded)
+    shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
+             "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",
+             "sse_pass", "civil_pass", "long_steady_state_error_pct", "long_t72_pass", "short_period_level",
+             "q_m_over_q_s", "db_over_q_s_s"]
+    plant = plant_description(runs)
+    windows = pd.DataFrame([{"campaign": n, "figures": CAMPAIGNS[n].figures,
+                             "window_s": "plateau (5 s)" if CAMPAIGNS[n].series[0].scenario.endswith("pulse")
+                             else ("whole run" if CAMPAIGNS[n].window_s is None else f"{CAMPAIGNS[n].window_s:g}"),
+                             "source": CAMPAIGNS[n].window_source} for n in names])
+    md = [f"# B747 flight-control assessment ({backend_name} backend)", "",
+          "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
+          "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
+          "## Summary", "", markdown_table(summary), "",
+          "## Short-period level (1-4) per controller and point", "",
+          "From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
+          "Category C at approach, B elsewhere; 4 = worse than Level 3).", "", markdown_table(levels, index=True), "",
+          "## The bare aircraft's levels (MIL-F-8785C Class III)", "", markdown_table(bare), "",
+          "Dropback (`q_m_over_q_s`, `db_over_q_s_s`, from the pulse runs) and C* are computed, not graded: "
+          "no boundary with a primary source was found (harness/criteria.py).", "",
+          "## The thesis's claims against ours", "", markdown_table(claims), ""]
+    body = [f"<h1>B747 flight-control assessment ({html.escape(backend_name)} backend)</h1>",
+            "<h2>Summary</h2>", summary.to_html(index=False),
+            "<h2>Short-period level (1-4) per controller and point</h2>",
+            "<p>From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
+            "Category C at approach, B elsewhere; 4 = worse than Level 3).</p>", levels.to_html(),
+            "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", bare.to_html(index=False),
+            "<p>Dropback and C* are computed, not graded: no boundary with a primary source was found.</p>",
+            "<h2>The thesis's claims against ours</h2>", claims.to_html(index=False)]
+    _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
+    _section(md, body, "Verdicts that depend on the window",
+             ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from "
+              "the one over the whole 30 s run. The thesis's claims refer to its figures, whose window it does "
+              "not state except for Fig. 9.5 (30 s); its 9.6.1 steady-state errors match the 10 s window."],
+             window_dependent_verdicts(graded), empty="No verdict depends on the window.")
+    _section(md, body, "Grades the thesis's Table 5.1 would change",
+             ["Short-period levels under MIL-F-8785C Table IV (graded) and under the thesis's Table 5.1 minima."],
+             table_5_1_changes(graded, bare), empty="No grade would change.")
+    if disagreement is not None:
+        md += ["## Where JSBSim and the native plant disagree", "",
+               markdown_table(disagreement) if len(disagreement) else "Nowhere beyond the limits.", ""]
+        body += ["<h2>Where JSBSim and the native plant disagree</h2>",
+                 disagreement.to_html(index=False) if len(disagreement) else "<p>Nowhere beyond the limits.</p>"]
+    for name in names:
+        campaign = CAMPAIGNS[name]
+        rows = graded[graded["campaign"] == name]
+        columns = [c for c in shown if c in rows.columns]
+        md += [f"## {campaign.title}", "", f"Thesis Fig. {campaign.figures}.", "",
+               *[f"![{name}]({p.name})" for p in figures[name]], "", markdown_table(rows[columns]), ""]
+        body += [f"<h2>{html.escape(campaign.title)}</h2>", f"<p>Thesis Fig. {html.escape(campaign.figures)}.</p>",
+                 *[_image_tag(p) for p in figures[name]], rows[columns].to_html(index=False, float_format="%.3g")]
+    files["report_md"] = out / "report.md"
+    files["report_md"].write_text("\n".join(md))
+    files["index"] = out / "index.html"
+    files["index"].write_text("<!DOCTYPE html><html><head><meta charset='utf-8'><title>B747 assessment</title>"
+                              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;"
+                              "font-size:80%}td,th{border:1px solid #ccc;padding:2px 6px}</style></head><body>"
+                              + "\n".join(body) + "</body></html>")
+    return files
+
+
+def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: int = 0,
+           progress: Callable | None = None, native_backend: Callable | None = None) -> dict:
+    """Run, grade and report. Returns the written files and the tables."""
+    from harness.assess.claims import thesis_claims
+
+    runs = run_campaigns(names, make_backend, seed, progress)
+    graded = grade(names, runs)
+    disagreement = None
+    if native_backend is not None:
+        native_runs = run_campaigns(names, native_backend, seed, progress)
+        disagreement = disagreements(graded, grade(names, native_runs))
+    claims = thesis_claims(graded, runs)
+    files = write_report(out, backend_name, names, graded, runs, claims, disagreement)
+    return {"files": files, "graded": graded, "claims": claims, "summary": summary_table(graded)}

@@ -1,0 +1,63 @@
+"""b747-harness assess: the thesis's campaigns graded, with the report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from harness.cli.common import check_seed, progress
+from harness.errors import HarnessError
+
+
+def cmd_assess(args) -> int:
+    from harness.assess.campaigns import CAMPAIGNS, add_outside_campaign
+    from harness.assess.report import assess, markdown_table
+
+    names = args.campaign or ([] if args.controller else list(CAMPAIGNS))
+    for reference in args.controller or []:
+        names.append(add_outside_campaign(reference))
+    unknown = [n for n in names if n not in CAMPAIGNS]
+    if unknown:
+        raise HarnessError(f"Unknown campaign '{unknown[0]}'; known campaigns: {', '.join(CAMPAIGNS)}.")
+    check_seed(args.seed)
+    from harness.backend import make_backend
+
+    make_backend(args.backend, dt_s=args.dt_s)  # refuse a bad backend or step now, in one sentence
+
+    def native(turbulent: bool, seed: int):
+        return make_backend("native", dt_s=args.dt_s, equations=args.equations,
+                            turbulence="moderate" if turbulent else None, seed=seed)
+
+    def jsbsim(turbulent: bool, seed: int):
+        return make_backend("jsbsim", dt_s=args.dt_s, turbulence="moderate" if turbulent else None, seed=seed)
+
+    show_progress = None if args.quiet else progress
+    if args.backend == "native":
+        report = assess(names, native, "native", Path(args.out), args.seed, show_progress)
+    else:
+        report = assess(names, jsbsim, "jsbsim", Path(args.out), args.seed, show_progress, native_backend=native)
+    print(markdown_table(report["summary"]))
+    claims = report["claims"]
+    print(f"\n{len(claims)} thesis claims compared, {int((claims['reason'] != '').sum())} differ "
+          f"(thesis_vs_ours.csv); report: {report['files']['index']}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    from harness.plant.equations import DEFAULT_EQUATIONS, EQUATION_VARIANTS
+    from harness.plant.native import DEFAULT_DT_S
+
+    assess = sub.add_parser("assess", help="the thesis's campaigns graded, with the report (the main job)")
+    assess.add_argument("--backend", default="native", help="native (default) or jsbsim (then native too, compared)")
+    assess.add_argument("--campaign", nargs="+", action="extend", metavar="NAME",
+                        help="campaigns (default: all, or none when --controller is given)")
+    assess.add_argument("--controller", action="append", metavar="NAME",
+                        help="grade an outside controller (installed name, module:Class or file.py:Class) at the "
+                             "four points beside the thesis's best, adaptive P-SMC (repeatable)")
+    assess.add_argument("--out", default="assessment", help="report folder (default ./assessment)")
+    assess.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    assess.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
+    assess.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
+                        help=f"the native plant's equations (default {DEFAULT_EQUATIONS}; thesis: (6.21)-(6.22) as "
+                             "printed); with --backend jsbsim, those of the native comparison")
+    assess.add_argument("--quiet", action="store_true", help="no progress bar")
+    assess.set_defaults(func=cmd_assess)

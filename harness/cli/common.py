@@ -1,0 +1,78 @@
+"""What the command groups share: NAME=VALUE options, the flight-point options, JSON output, the backend
+a command asks for, the seed check and the progress bar."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from harness.errors import HarnessError
+
+
+
+
+def parse_assignments(items: list[str], option: str) -> dict[str, str]:
+    """NAME=VALUE pairs of a repeatable option, refused when malformed."""
+    result = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise HarnessError(f"{option} '{item}' is malformed; write it as NAME=VALUE.")
+        result[name.strip()] = value.strip()
+    return result
+
+
+def add_point_options(parser: argparse.ArgumentParser, default: str | None) -> None:
+    parser.add_argument("--point", help=f"named flight point (see 'points'){f'; default {default}' if default else ''}")
+    parser.add_argument("--mach", type=float, help="Mach number of a point inside the data envelope")
+    parser.add_argument("--altitude-ft", type=float, help="altitude (ft) of a point given by --mach")
+    parser.set_defaults(default_point=default)
+
+
+def resolve_point(args):
+    from harness.flight_points import point_at, point_by_name
+
+    if args.mach is not None or args.altitude_ft is not None:
+        if args.point is not None:
+            raise HarnessError("Give either --point or --mach with --altitude-ft, not both.")
+        if args.mach is None or args.altitude_ft is None:
+            raise HarnessError("--mach and --altitude-ft go together; give both.")
+        return point_at(args.mach, args.altitude_ft)
+    name = args.point or args.default_point
+    if name is None:
+        raise HarnessError("Give a flight point: --point NAME, or --mach M with --altitude-ft H.")
+    return point_by_name(name)
+
+
+def json_safe(value):
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def make_backend(args):
+    """The backend named by --backend, with the options given (harness.backend.make_backend)."""
+    from harness import backend
+
+    return backend.make_backend(args.backend, dt_s=args.dt_s, turbulence=args.turbulence, seed=args.seed,
+                                equations=args.equations, rudder_variant=args.rudder_variant,
+                                aircraft_root_dir=args.aircraft_root)
+
+
+def check_seed(seed: int) -> None:
+    if not 0 <= seed < 2**32:
+        raise HarnessError(f"--seed {seed} is not accepted; give a whole number from 0 to {2**32 - 1}.")
+
+
+def progress(done: int, total: int, label: str) -> None:
+    from harness.progress import show
+
+    show(done, total, f"series  {label[:40]:<40}")

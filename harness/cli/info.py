@@ -1,0 +1,74 @@
+"""b747-harness controllers, classical and zero-dynamics: what the controllers are and what the thesis's analyses give."""
+
+from __future__ import annotations
+
+import json
+
+from harness.cli.common import json_safe
+
+
+def cmd_controllers(args) -> int:
+    from controllers import BUILTIN_CONTROLLERS
+    from controllers.loading import outside_controllers
+
+    sources = [(BUILTIN_CONTROLLERS, "built-in"), (outside_controllers(), "plug-in")]
+    listing = [{"name": name, "parameters": {k: p.default for k, p in cls.parameters.items()},
+                "equations": getattr(cls, "equations", ""), "description": getattr(cls, "description", ""),
+                "source": source}
+               for found, source in sources for name, cls in found.items()]
+    if args.json:
+        print(json.dumps(listing, indent=2))
+        return 0
+    for entry in listing:
+        params = ", ".join(f"{k}={v}" for k, v in entry["parameters"].items()) or "-"
+        origin = "" if entry["source"] == "built-in" else " [plug-in]"
+        print(f"{entry['name']:<22} {entry['description']}{origin}\n{'':<22} thesis {entry['equations'] or '-'}; {params}")
+    return 0
+
+
+def cmd_classical(args) -> int:
+    from controllers.classical import classical_figures
+
+    figures = classical_figures()
+    if args.json:
+        print(json.dumps(json_safe(figures), indent=2))
+        return 0
+    print(f"Chapter 3 laws on the linear model at {figures['design_point']}")
+    for law in ("pitch_rate_feedback", "pi_pole_placement", "cstar"):
+        print(f"\n{law}")
+        for key, value in figures[law].items():
+            if isinstance(value, dict):
+                text = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in value.items())
+                print(f"  {key:<22} {text}")
+            else:
+                print(f"  {key:<22} {value:.6g}" if isinstance(value, float) else f"  {key:<22} {value}")
+    return 0
+
+
+def cmd_zero_dynamics(args) -> int:
+    from controllers.zero_dynamics import zero_dynamics
+    from harness.flight_points import named_points
+
+    report = {name: zero_dynamics(point) for name, point in named_points().items()}
+    if args.json:
+        print(json.dumps(json_safe(report), indent=2))
+        return 0
+    print("Zero dynamics of the NDI inversions (outputs held at zero); eigenvalues in 1/s")
+    for name, z in report.items():
+        for mode in ("longitudinal", "lateral"):
+            v = z[mode]
+            values = ", ".join(f"{re:.4g}" + (f"{im:+.4g}j" if im else "") for re, im in v["eigenvalues"])
+            print(f"  {name:<9} {mode:<12} {'stable' if v['stable'] else 'NOT stable':<10} "
+                  f"({v['zeros_at_origin']} at the origin)  {values}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    for name, func, text in (
+        ("controllers", cmd_controllers, "list the controllers with their parameters and defaults"),
+        ("classical", cmd_classical, "the thesis's chapter-3 laws on the FC8 linear model"),
+        ("zero-dynamics", cmd_zero_dynamics, "zero dynamics of the NDI inversions at every named point"),
+    ):
+        report = sub.add_parser(name, help=text)
+        report.add_argument("--json", action="store_true", help="print one JSON object")
+        report.set_defaults(func=func)

@@ -1,0 +1,115 @@
+"""b747-harness crosscheck and script: the native plant against its JSBSim twin."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from harness.cli.common import json_safe
+from harness.errors import HarnessError
+
+
+def _print_cases(cases: list[dict]) -> None:
+    for case in cases:
+        verdict = "pass" if case["pass"] else "FAIL"
+        print(f"{case['scenario']} at {case['point']} ({case['controller']}): {verdict}"
+              f"  [runs: native {case['status']['native']}, jsbsim {case['status']['jsbsim']}]")
+        print(f"  {'signal':<14} {'pct_diff':>9} {'tol %':>7} {'max|diff|':>11} {'rms':>11} {'excited':>8}  verdict")
+        for name, v in case["signals"].items():
+            print(f"  {name:<14} {v['pct_diff']:>9.3f} {v['tolerance_pct']:>7g} {v['max_abs_diff']:>11.3e} "
+                  f"{v['rms']:>11.3e} {'yes' if v['excited'] else 'no':>8}  {'pass' if v['pass'] else 'FAIL'}")
+
+
+def _write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
+    import pandas as pd
+
+    from harness.plotting import plot_comparison
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    rows = [{"point": c["point"], "scenario": c["scenario"], "controller": c["controller"], "signal": name, **v}
+            for c in cases for name, v in c["signals"].items()]
+    csv_path = out / f"{stem}.csv"
+    pd.DataFrame(rows).to_csv(csv_path, index=False)
+    for case in cases:
+        native, jsbsim = runs[(case["point"], case["scenario"], case["controller"])]
+        plot_comparison(native, jsbsim, case,
+                        out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}.png")
+    return csv_path
+
+
+def cmd_crosscheck(args) -> int:
+    from controllers import make_controller
+    from harness.assess.campaigns import points_of
+    from harness.jsbsim.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, crosscheck
+    from harness.scenarios import scenario_by_name
+
+    points = points_of(args.point or DEFAULT_POINTS)
+    if args.controller is None:
+        # the default: the open-loop doublets (or the scenarios given), then the closed-loop cases
+        plan = [("none", args.scenario or list(DEFAULT_SCENARIOS))]
+        if not args.scenario:
+            plan += [(controller, [scenario]) for controller, scenario in DEFAULT_CLOSED_LOOP]
+    else:
+        plan = [(args.controller, args.scenario or list(DEFAULT_SCENARIOS))]
+    for controller, scenarios in plan:
+        make_controller(controller)
+        for name in scenarios:
+            scenario_by_name(name)
+    cases, runs = [], {}
+    for controller, scenarios in plan:
+        more_cases, more_runs = crosscheck(points, scenarios, controller, args.dt_s, args.aircraft_root,
+                                           args.duration_s)
+        cases += more_cases
+        runs.update(more_runs)
+    csv_path = _write_cases(cases, runs, Path(args.out), "crosscheck")
+    passed = all(c["pass"] for c in cases)
+    if args.json:
+        print(json.dumps(json_safe({"pass": passed, "csv": str(csv_path), "cases": cases}), indent=2))
+    else:
+        _print_cases(cases)
+        print(f"cross-check {'passed' if passed else 'FAILED'}: {sum(c['pass'] for c in cases)} of {len(cases)} cases; "
+              f"wrote {csv_path} and difference plots")
+    return 0 if passed else 1
+
+
+def cmd_script(args) -> int:
+    from harness.jsbsim.replay import check_script
+
+    case, native, scripted = check_script(Path(args.script), args.aircraft_root)
+    runs = {(case["point"], case["scenario"], case["controller"]): (native, scripted)}
+    csv_path = _write_cases([case], runs, Path(args.out), Path(args.script).stem)
+    if args.json:
+        print(json.dumps(json_safe({"pass": case["pass"], "csv": str(csv_path), "cases": [case]}), indent=2))
+    else:
+        _print_cases([case])
+        print(f"wrote {csv_path}")
+    return 0 if case["pass"] else 1
+
+
+def add_parsers(sub) -> None:
+    from harness.plant.native import DEFAULT_DT_S
+
+    check = sub.add_parser("crosscheck", help="run the same cases on the native and JSBSim backends and compare them")
+    check.add_argument("--point", nargs="+", action="extend", metavar="NAME|MACH/ALTITUDE_FT",
+                       help="flight points, named or MACH/ALTITUDE_FT (default climb cruise descent approach)")
+    check.add_argument("--scenario", nargs="+", action="extend", metavar="NAME",
+                       help="scenarios (default elevator-doublet aileron-doublet rudder-doublet)")
+    check.add_argument("--controller", default=None,
+                       help="controller of every case (default: none, open loop, for the doublets, then do-smc-p "
+                            "with q-step and ndi-lateral-p with p-step)")
+    check.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
+    check.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step of both (default {DEFAULT_DT_S} s)")
+    check.add_argument("--aircraft-root", default=None, metavar="DIR", help="JSBSim root (default: the packaged one)")
+    check.add_argument("--out", default="crosscheck", help="folder for the CSV and difference plots (default ./crosscheck)")
+    check.add_argument("--json", action="store_true", help='print one JSON object {"pass": .., "cases": [..]}')
+    check.set_defaults(func=cmd_crosscheck)
+
+    script = sub.add_parser("script", help="run a JSBSim script and compare it with the native plant replaying its inputs")
+    script.add_argument("script", help="a JSBSim <runscript> file, e.g. scripts/b747_cruise_doublets.xml")
+    script.add_argument("--aircraft-root", default=None, metavar="DIR", help="JSBSim root (default: the packaged one)")
+    script.add_argument("--out", default="script-check", help="folder for the CSV and plots (default ./script-check)")
+    script.add_argument("--json", action="store_true", help="print one JSON object")
+    script.set_defaults(func=cmd_script)

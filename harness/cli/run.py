@@ -1,0 +1,164 @@
+"""b747-harness points, run and linear: the flight points, one case, the linearised plant."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from harness.cli.common import add_point_options, check_seed, json_safe, make_backend, parse_assignments, resolve_point
+from harness.errors import HarnessError
+
+RUN_GRACE_S = 10.0  # wall time past --time-limit-s after which an outside controller's process is killed
+
+
+def cmd_points(args) -> int:
+    from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, named_points
+
+    points = named_points()
+    if args.json:
+        print(json.dumps({
+            name: {"mach": p.mach, "altitude_ft": p.altitude_ft,
+                   "source": "thesis Table 7.3" if name in THESIS_POINTS else
+                   "thesis sections 8.2.2-8.2.3" if name in CHAPTER_8_POINTS else "NASA CR-2144 Table IX-3"}
+            for name, p in points.items()
+        }, indent=2))
+        return 0
+    print(f"{'name':<10} {'Mach':>6} {'altitude_ft':>12}")
+    for name, p in points.items():
+        print(f"{name:<10} {p.mach:>6g} {p.altitude_ft:>12,.0f}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from controllers import BUILTIN_CONTROLLERS, make_controller
+    from harness.plant.disturbance import add_true_disturbance
+    from harness.plotting import plot_result
+    from harness.runner import simulate
+    from harness.scenarios import scenario_by_name
+
+    point = resolve_point(args)
+    scenario = scenario_by_name(args.scenario, parse_assignments(args.scenario_param, "--scenario-param"))
+    controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
+    check_seed(args.seed)
+    if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
+        raise HarnessError(f"--time-limit-s {args.time_limit_s:g} is not accepted; give a finite number of seconds "
+                           "above 0.")
+    backend = make_backend(args)
+    run = functools.partial(simulate, backend, controller, scenario, [point], args.duration_s,
+                            seed=args.seed if args.turbulence else None, time_limit_s=args.time_limit_s)
+    if args.controller in BUILTIN_CONTROLLERS:
+        result = run()[0]
+    else:  # outside code runs in a child process: nothing it does can take the harness down
+        from harness.containment import run_contained
+
+        outcome = run_contained(run, time_limit_s=args.time_limit_s + RUN_GRACE_S)
+        if outcome.failure is not None:
+            raise HarnessError(f"Controller '{args.controller}' stopped the run: {outcome.failure}; nothing was "
+                               "written.")
+        result = outcome.value[0]
+    add_true_disturbance(result, controller)
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    stem = f"{point.label}_{scenario.name}_{controller.name}_{backend.name}"
+    csv_path = out / f"{stem}.csv"
+    result.data.to_csv(csv_path, index=False)
+    summary = {"status": result.status, "csv": str(csv_path), **result.summary()}
+    if not args.no_plot:
+        summary["png"] = str(plot_result(result, out / f"{stem}.png"))
+    summary_path = out / f"{stem}.json"
+    summary["json"] = str(summary_path)
+    text = json.dumps(json_safe(summary), indent=2)
+    summary_path.write_text(text + "\n")
+    if args.json:
+        print(text)
+    else:
+        print(f"{scenario.name} at {point.label} with controller {controller.name} on {backend.name}: {result.status}"
+              + (f" at {result.stop['time_s']} s ({result.stop['reason']})" if result.stop else ""))
+        for key, value in result.metrics.items():
+            print(f"  {key:<24} {'-' if value is None else f'{value:.4g}'}")
+        if result.envelope.get("left_at_s") is not None:
+            print(f"  left the data envelope at {result.envelope['left_at_s']:.2f} s")
+        print(f"  wrote {csv_path}" + (f" and {summary['png']}" if "png" in summary else ""))
+    return 0
+
+
+def cmd_linear(args) -> int:
+    from harness.linear import lateral_modes, linearise, longitudinal_modes
+
+    point = resolve_point(args)
+    longitudinal, lateral = linearise(point, args.equations)
+    report = {
+        "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
+        "equations": args.equations,
+        "longitudinal": longitudinal_modes(longitudinal),
+        "lateral": lateral_modes(lateral),
+        "models": {
+            name: {"states": list(m.states), "inputs": list(m.inputs), "A": m.a.tolist(), "B": m.b.tolist()}
+            for name, m in (("longitudinal", longitudinal), ("lateral", lateral))
+        },
+    }
+    if args.json:
+        print(json.dumps(json_safe(report), indent=2))
+        return 0
+    print(f"Linear modes at {point.label} (M {point.mach:g}, {point.altitude_ft:,.0f} ft), {args.equations} equations")
+    for group in ("longitudinal", "lateral"):
+        for mode, values in report[group].items():
+            text = ", ".join(f"{k} {v:.4g}" for k, v in values.items())
+            print(f"  {group:<12} {mode:<12} {text}")
+    with np.printoptions(precision=5, suppress=False, linewidth=120):
+        for name, model in (("longitudinal", longitudinal), ("lateral", lateral)):
+            print(f"\n{name} A, states {', '.join(model.states)}:\n{model.a}")
+            print(f"{name} B, inputs {', '.join(model.inputs)}:\n{model.b}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    from harness.plant.equations import DEFAULT_EQUATIONS, EQUATION_VARIANTS
+    from harness.plant.native import DEFAULT_DT_S
+
+    points = sub.add_parser("points", help="list the named flight points")
+    points.add_argument("--json", action="store_true", help="print one JSON object")
+    points.set_defaults(func=cmd_points)
+
+    run = sub.add_parser("run", help="run one case and write its time histories")
+    run.add_argument("--backend", default="native", help="plant backend: native (default) or jsbsim")
+    run.add_argument("--controller", default="none",
+                     help="controller: a built-in or installed name, package.module:Class or file.py:Class (default none)")
+    run.add_argument("--scenario", default="elevator-doublet", help="scenario name (default elevator-doublet)")
+    add_point_options(run, "cruise")
+    run.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
+    run.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="controller parameter (repeatable)")
+    run.add_argument("--scenario-param", action="append", default=[], metavar="NAME=VALUE",
+                     help="scenario parameter, e.g. amplitude_deg_s=2 (repeatable)")
+    run.add_argument("--equations", default=None, choices=EQUATION_VARIANTS,
+                     help="native only: gravity and Euler kinematics, full (default; CR-2144's modes, what JSBSim "
+                          "computes) or thesis, the small-angle (6.21)-(6.22) as printed")
+    run.add_argument("--rudder-variant", default=None, choices=("thesis", "ferreres1999"),
+                     help="native only: rudder actuator numerator, thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
+    run.add_argument("--aircraft-root", default=None, metavar="DIR",
+                     help="jsbsim only: a JSBSim root holding aircraft/b747/b747.xml (default: the packaged one)")
+    run.add_argument("--time-limit-s", type=float, default=600.0,
+                     help="wall-time limit of the run; a controller that blocks stops as 'timeout' (default 600)")
+    run.add_argument("--turbulence", default=None, metavar="SEVERITY",
+                     help="moderate: Dryden turbulence of MIL-F-8785C (native) or JSBSim's own (jsbsim)")
+    run.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
+    run.add_argument("--out", default="runs", help="output folder (default ./runs)")
+    run.add_argument("--no-plot", action="store_true", help="do not write the PNG plot")
+    run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")
+    run.set_defaults(func=cmd_run)
+
+    linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
+    add_point_options(linear, None)
+    linear.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
+                        help=f"equation variant (default {DEFAULT_EQUATIONS})")
+    linear.add_argument("--json", action="store_true", help="print one JSON object")
+    linear.set_defaults(func=cmd_linear)

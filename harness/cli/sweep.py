@@ -1,0 +1,52 @@
+"""b747-harness sweep: envelope sweeps and Monte Carlo from a TOML spec."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from harness.errors import HarnessError
+
+
+def cmd_sweep(args) -> int:
+    import os
+
+    from harness.assess.report import markdown_table
+    from harness.sweep.run import run_sweep
+    from harness.sweep.spec import load_spec
+    from harness.sweep.summary import envelope_maps, summary_table
+
+    spec = load_spec(Path(args.spec))
+    out = Path(args.out or f"sweep-{spec.name}")
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise HarnessError(f"--workers {workers} is not accepted; use 1 or more.")
+    if out.exists() and not args.resume and any((out / "parts").glob("*.parquet")):
+        print(f"{out} exists: resuming (only missing cases run)", file=sys.stderr)
+    print(f"sweep '{spec.name}': {spec.n_cases} cases into {out}", file=sys.stderr)
+    try:
+        results = run_sweep(spec, out, workers, args.scheduler, args.quiet,
+                            report=lambda text: print(text, file=sys.stderr))
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: finished cases are stored in {out}; run the same command to resume", file=sys.stderr)
+        return 130
+    table = summary_table(results)
+    table.to_csv(out / "summary.csv", index=False)
+    maps = envelope_maps(results, out)
+    print(markdown_table(table))
+    print(f"{len(results)} cases ({int((results['status'] == 'failed').sum())} failed) in {out / 'results.parquet'}; "
+          f"summary.csv, {len(maps)} envelope map(s)")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    sweep = sub.add_parser("sweep", help="envelope sweeps and Monte Carlo from a TOML spec, resumable")
+    sweep.add_argument("spec", help="the sweep specification (TOML)")
+    sweep.add_argument("--out", default=None, help="result store folder (default ./sweep-NAME)")
+    sweep.add_argument("--workers", type=int, default=None, help="worker processes (default: the number of cores)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
+                       help="run on a Dask cluster: a scheduler address, or local for a LocalCluster")
+    sweep.add_argument("--resume", action="store_true",
+                       help="run only what is missing (also the default when the folder holds results)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=cmd_sweep)

@@ -1,0 +1,45 @@
+"""The public surface: what `import harness` gives, the one backend factory, the README's example."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+import harness
+from harness.errors import HarnessError
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_the_public_names_resolve():
+    for name in harness.__all__:
+        assert getattr(harness, name) is not None, name
+    with pytest.raises(AttributeError):
+        harness.not_a_name  # noqa: B018
+
+
+@pytest.mark.parametrize(("call", "message"), [
+    (lambda: harness.make_backend("x-plane"), "Unknown backend 'x-plane'; known backends: native, jsbsim"),
+    (lambda: harness.make_backend("native", turbulence="severe"), "Turbulence 'severe' is not available"),
+    (lambda: harness.make_backend("native", aircraft_root_dir="/tmp"), "--aircraft-root applies to the jsbsim backend"),
+    (lambda: harness.make_backend("jsbsim", equations="thesis"), "--equations thesis applies to the native backend"),
+    (lambda: harness.make_backend("native", flaps=20), "Unknown backend option 'flaps'"),
+])
+def test_the_backend_factory_refuses_what_does_not_apply(call, message):
+    with pytest.raises(HarnessError, match=re.escape(message)):
+        call()
+
+
+def test_backends_declare_their_batch_limits():
+    assert harness.NativeBackend.max_batch is None and harness.JSBSimBackend.max_batch == 50
+    backend = harness.make_backend("native", equations="thesis", dt_s=0.005)
+    assert backend.options()["equations"] == "thesis" and backend.dt_s == 0.005
+
+
+def test_the_readme_python_example_runs():
+    text = README.read_text()
+    block = re.search(r"## Python API\n\n```python\n(.*?)```", text, re.S).group(1)
+    assert block.count("import ") == 2  # two imports
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    assert namespace["results"][0].status == "ok"
