@@ -8,7 +8,7 @@ with the mismatch d = delta_f + delta_g de treated as a constant disturbance. Th
 has error dynamics s^2 - (a44 - K1) s + K2 (9.33): natural frequency sqrt(K2) and damping
 (K1 - a44) / (2 sqrt(K2)). The thesis's (9.37)-(9.38) print omega_n = 2 sqrt(K2) = 10 and
 zeta = 0.55 for K1 = 5, K2 = 25, a44 = -0.5; its own (9.33) gives omega_n = 5 rad/s and zeta = 0.55
-(README). Gains violating (9.35) (K1 > a44 and (a44 - K1)^2 - 4 K2 < 0) are refused. The law (9.39),
+(docs/controllers.md). Gains violating (9.35) (K1 > a44 and (a44 - K1)^2 - 4 K2 < 0) are refused. The law (9.39),
 (9.44): de = (q_d' - f* - k sat(e / delta) - kp e - d_hat) / g*, with f* = a44 q + f*(x1).
 The observer is advanced by forward Euler at the controller step and uses the measured elevator.
 """

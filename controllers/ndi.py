@@ -26,6 +26,7 @@ REFERENCE_PARAMETERS = {
 # gains of each kind of desired dynamics, and their thesis values: (7.18)-(7.21) for q,
 # Table 7.4 for p and Table 7.5 for r
 _GAIN_NAMES = {"p": ("Kp",), "pi": ("Kp", "Ki"), "rq": ("K_RQ", "b"), "tracking": ("k",), "none": ()}
+DESIRED_DYNAMICS = ("p", "pi", "rq", "tracking")  # the thesis's four kinds (7.18)-(7.21)
 THESIS_GAINS = {
     "q": {"p": (3.0,), "pi": (4.0, 4.0), "rq": (9.0, 4.2), "tracking": (3.0,), "none": ()},
     "p": {"p": (3.0,), "pi": (2.0, 2.0), "rq": (3.2, 4.0), "tracking": (3.0,)},
@@ -129,59 +130,37 @@ def _lateral_parameters(kind: str) -> dict[str, Parameter]:
             **REFERENCE_PARAMETERS}
 
 
-class PitchRateNDIP(PitchRateNDI):
-    name, kind, parameters = "ndi-p", "p", _pitch_parameters("p")
-    description = "pitch-rate NDI with P desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['p']}, reference model (7.24)"
+def _named(class_name: str, base: type, name: str, kind: str, description: str, equations: str,
+           parameters: dict) -> type:
+    """One NDI law as a module-level class (importable and picklable by its name)."""
+    cls = type(class_name, (base,), {"name": name, "kind": kind, "description": description,
+                                     "equations": equations, "parameters": parameters})
+    cls.__module__ = __name__
+    return cls
 
 
-class PitchRateNDIPI(PitchRateNDI):
-    name, kind, parameters = "ndi-pi", "pi", _pitch_parameters("pi")
-    description = "pitch-rate NDI with PI desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['pi']}, reference model (7.24)"
+def _pitch(class_name: str, kind: str) -> type:
+    return _named(class_name, PitchRateNDI, f"ndi-{kind}", kind, f"pitch-rate NDI with {kind.upper()} desired dynamics",
+                  f"(7.4), {_EQUATIONS[kind]}, reference model (7.24)", _pitch_parameters(kind))
 
 
-class PitchRateNDIRQ(PitchRateNDI):
-    name, kind, parameters = "ndi-rq", "rq", _pitch_parameters("rq")
-    description = "pitch-rate NDI with RQ desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['rq']}, reference model (7.24)"
+def _lateral(class_name: str, kind: str) -> type:
+    return _named(class_name, LateralNDI, f"ndi-lateral-{kind}", kind,
+                  f"roll- and yaw-rate NDI with {kind.upper()} desired dynamics",
+                  f"(7.4), {_EQUATIONS[kind]}, Tables 7.4 and 7.5", _lateral_parameters(kind))
 
 
-class PitchRateNDITracking(PitchRateNDI):
-    name, kind, parameters = "ndi-tracking", "tracking", _pitch_parameters("tracking")
-    description = "pitch-rate NDI with TRACKING desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['tracking']}, reference model (7.24)"
-
-
-class PitchRateInversion(PitchRateNDI):
-    name, kind, parameters = "ndi-inversion", "none", _pitch_parameters("none")
-    description = "pitch-rate inversion alone, no outer loop: q-dot follows q_c"
-    equations = f"(7.4), {_EQUATIONS['none']}"
-
-
-class LateralNDIP(LateralNDI):
-    name, kind, parameters = "ndi-lateral-p", "p", _lateral_parameters("p")
-    description = "roll- and yaw-rate NDI with P desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['p']}, Tables 7.4 and 7.5"
-
-
-class LateralNDIPI(LateralNDI):
-    name, kind, parameters = "ndi-lateral-pi", "pi", _lateral_parameters("pi")
-    description = "roll- and yaw-rate NDI with PI desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['pi']}, Tables 7.4 and 7.5"
-
-
-class LateralNDIRQ(LateralNDI):
-    name, kind, parameters = "ndi-lateral-rq", "rq", _lateral_parameters("rq")
-    description = "roll- and yaw-rate NDI with RQ desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['rq']}, Tables 7.4 and 7.5"
-
-
-class LateralNDITracking(LateralNDI):
-    name, kind, parameters = "ndi-lateral-tracking", "tracking", _lateral_parameters("tracking")
-    description = "roll- and yaw-rate NDI with TRACKING desired dynamics"
-    equations = f"(7.4), {_EQUATIONS['tracking']}, Tables 7.4 and 7.5"
-
+PitchRateNDIP = _pitch("PitchRateNDIP", "p")
+PitchRateNDIPI = _pitch("PitchRateNDIPI", "pi")
+PitchRateNDIRQ = _pitch("PitchRateNDIRQ", "rq")
+PitchRateNDITracking = _pitch("PitchRateNDITracking", "tracking")
+PitchRateInversion = _named("PitchRateInversion", PitchRateNDI, "ndi-inversion", "none",
+                            "pitch-rate inversion alone, no outer loop: q-dot follows q_c",
+                            f"(7.4), {_EQUATIONS['none']}", _pitch_parameters("none"))
+LateralNDIP = _lateral("LateralNDIP", "p")
+LateralNDIPI = _lateral("LateralNDIPI", "pi")
+LateralNDIRQ = _lateral("LateralNDIRQ", "rq")
+LateralNDITracking = _lateral("LateralNDITracking", "tracking")
 
 NDI_CONTROLLERS = [PitchRateNDIP, PitchRateNDIPI, PitchRateNDIRQ, PitchRateNDITracking, PitchRateInversion,
                    LateralNDIP, LateralNDIPI, LateralNDIRQ, LateralNDITracking]

@@ -43,3 +43,31 @@ def test_the_readme_python_example_runs():
     namespace: dict = {}
     exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["results"][0].status == "ok"
+
+
+def _imports(path: Path) -> set[str]:
+    import ast
+
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+    return names
+
+
+def test_the_core_the_backends_and_the_plant_import_no_controllers():
+    """Controllers depend on the harness, never the other way round (only cli, assess, sweep and the
+    cross-check name controllers)."""
+    root = Path(harness.__file__).parent
+    modules = [root / "runner.py", root / "backend.py", root / "state.py", root / "jsbsim" / "backend.py",
+               root / "jsbsim" / "replay.py", *sorted((root / "plant").glob("*.py"))]
+    for module in modules:
+        assert not any(name == "controllers" or name.startswith("controllers.") for name in _imports(module)), module
+
+
+def test_no_module_is_over_400_lines():
+    root = Path(harness.__file__).parents[1]
+    for module in [*root.glob("harness/**/*.py"), *root.glob("controllers/*.py")]:
+        assert len(module.read_text().splitlines()) <= 400, module

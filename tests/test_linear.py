@@ -25,7 +25,7 @@ def test_fc8_modes_are_the_thesis_section_3_1_2_values(fc8):
     assert modes["short_period"]["zeta"] == pytest.approx(0.356, abs=0.001)
     assert modes["short_period"]["omega_rad_s"] == pytest.approx(0.88, abs=0.001)
     assert modes["phugoid"]["zeta"] == pytest.approx(0.0633, abs=0.0002)
-    # thesis 0.0782: ours uses g = 32.05 ft/s^2 at 40,000 ft where the thesis used 32.2 (README)
+    # thesis 0.0782: ours uses g = 32.05 ft/s^2 at 40,000 ft where the thesis used 32.2 (docs/model.md)
     assert modes["phugoid"]["omega_rad_s"] == pytest.approx(0.0782, rel=0.003)
 
 

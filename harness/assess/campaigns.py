@@ -25,6 +25,7 @@ from typing import Callable
 import pandas as pd
 
 from controllers import make_controller
+from controllers.ndi import DESIRED_DYNAMICS
 from controllers.base import Controller
 from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
@@ -83,7 +84,7 @@ def points_of(names) -> list[FlightPoint]:
     return [parse_point(name) for name in names]
 
 
-NDI_KINDS = ("p", "pi", "rq", "tracking")
+NDI_KINDS = DESIRED_DYNAMICS
 _PULSE = {"window_s": None, "window_source": "the 5 s plateau of the thesis's 1 deg/s pulse (8.2.2)"}
 _CH8 = {"design_point": CHAPTER_8_CRUISE}
 CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (

@@ -231,7 +231,7 @@ def _chapter_9(table: _Table, graded: pd.DataFrame, runs: CampaignRuns) -> None:
         data = _result(runs, "adaptive-mach", "gain 1", point).data
         table.about("adaptive NDI, update gain 1: q diverges after about 8 s", "9.4, Fig. 9.5", 8.0,
                     departure_time_s(data, "q_rad_s", "q_cmd_rad_s", 1.0), "s", tolerance=2.0,
-                    reason="our Mach estimate converges at another rate (README: the regressor is small)")
+                    reason="our Mach estimate converges at another rate (docs/controllers.md: the regressor is small)")
         table.about("adaptive NDI, update gain 100: q holds the demand over the 30 s run", "9.4, Fig. 9.5", 5.0,
                     abs(_metric(graded, "adaptive-mach", "gain 100", point, "steady_state_error_pct")), "%",
                     bound="<", reason="q ends more than 5 % off the demand")

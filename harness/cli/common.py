@@ -4,9 +4,7 @@ a command asks for, the seed check and the progress bar."""
 from __future__ import annotations
 
 import argparse
-import math
 
-import numpy as np
 
 from harness.errors import HarnessError
 
@@ -44,18 +42,6 @@ def resolve_point(args):
     if name is None:
         raise HarnessError("Give a flight point: --point NAME, or --mach M with --altitude-ft H.")
     return point_by_name(name)
-
-
-def json_safe(value):
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
 
 
 def make_backend(args):

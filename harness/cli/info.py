@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from harness.cli.common import json_safe
+from harness.outputs import json_safe
 
 
 def cmd_controllers(args) -> int:

@@ -5,8 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from harness.cli.common import json_safe
-from harness.errors import HarnessError
+from harness.outputs import json_safe
 
 
 def _print_cases(cases: list[dict]) -> None:
@@ -20,51 +19,19 @@ def _print_cases(cases: list[dict]) -> None:
                   f"{v['rms']:>11.3e} {'yes' if v['excited'] else 'no':>8}  {'pass' if v['pass'] else 'FAIL'}")
 
 
-def _write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
-    import pandas as pd
-
-    from harness.plotting import plot_comparison
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
-    rows = [{"point": c["point"], "scenario": c["scenario"], "controller": c["controller"], "signal": name, **v}
-            for c in cases for name, v in c["signals"].items()]
-    csv_path = out / f"{stem}.csv"
-    pd.DataFrame(rows).to_csv(csv_path, index=False)
-    for case in cases:
-        native, jsbsim = runs[(case["point"], case["scenario"], case["controller"])]
-        plot_comparison(native, jsbsim, case,
-                        out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}.png")
-    return csv_path
-
-
 def cmd_crosscheck(args) -> int:
-    from controllers import make_controller
-    from harness.assess.campaigns import points_of
-    from harness.jsbsim.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, crosscheck
-    from harness.scenarios import scenario_by_name
+    from harness.flight_points import parse_point
+    from harness.jsbsim.crosscheck import DEFAULT_POINTS, crosscheck, plan_cases, write_cases
 
-    points = points_of(args.point or DEFAULT_POINTS)
-    if args.controller is None:
-        # the default: the open-loop doublets (or the scenarios given), then the closed-loop cases
-        plan = [("none", args.scenario or list(DEFAULT_SCENARIOS))]
-        if not args.scenario:
-            plan += [(controller, [scenario]) for controller, scenario in DEFAULT_CLOSED_LOOP]
-    else:
-        plan = [(args.controller, args.scenario or list(DEFAULT_SCENARIOS))]
-    for controller, scenarios in plan:
-        make_controller(controller)
-        for name in scenarios:
-            scenario_by_name(name)
+    points = [parse_point(name) for name in args.point or DEFAULT_POINTS]
+    plan = plan_cases(args.controller, args.scenario)
     cases, runs = [], {}
     for controller, scenarios in plan:
         more_cases, more_runs = crosscheck(points, scenarios, controller, args.dt_s, args.aircraft_root,
                                            args.duration_s)
         cases += more_cases
         runs.update(more_runs)
-    csv_path = _write_cases(cases, runs, Path(args.out), "crosscheck")
+    csv_path = write_cases(cases, runs, Path(args.out), "crosscheck")
     passed = all(c["pass"] for c in cases)
     if args.json:
         print(json.dumps(json_safe({"pass": passed, "csv": str(csv_path), "cases": cases}), indent=2))
@@ -76,11 +43,12 @@ def cmd_crosscheck(args) -> int:
 
 
 def cmd_script(args) -> int:
+    from harness.jsbsim.crosscheck import write_cases
     from harness.jsbsim.replay import check_script
 
     case, native, scripted = check_script(Path(args.script), args.aircraft_root)
     runs = {(case["point"], case["scenario"], case["controller"]): (native, scripted)}
-    csv_path = _write_cases([case], runs, Path(args.out), Path(args.script).stem)
+    csv_path = write_cases([case], runs, Path(args.out), Path(args.script).stem)
     if args.json:
         print(json.dumps(json_safe({"pass": case["pass"], "csv": str(csv_path), "cases": [case]}), indent=2))
     else:

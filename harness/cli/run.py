@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.cli.common import add_point_options, check_seed, json_safe, make_backend, parse_assignments, resolve_point
+from harness.cli.common import add_point_options, check_seed, make_backend, parse_assignments, resolve_point
+from harness.outputs import json_safe
 from harness.errors import HarnessError
 
 RUN_GRACE_S = 10.0  # wall time past --time-limit-s after which an outside controller's process is killed
@@ -36,7 +37,7 @@ def cmd_points(args) -> int:
 def cmd_run(args) -> int:
     from controllers import BUILTIN_CONTROLLERS, make_controller
     from harness.plant.disturbance import add_true_disturbance
-    from harness.plotting import plot_result
+    from harness.outputs import write_run
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
 
@@ -62,23 +63,11 @@ def cmd_run(args) -> int:
         result = outcome.value[0]
     add_true_disturbance(result, controller)
 
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
-    stem = f"{point.label}_{scenario.name}_{controller.name}_{backend.name}"
-    csv_path = out / f"{stem}.csv"
-    result.data.to_csv(csv_path, index=False)
-    summary = {"status": result.status, "csv": str(csv_path), **result.summary()}
-    if not args.no_plot:
-        summary["png"] = str(plot_result(result, out / f"{stem}.png"))
-    summary_path = out / f"{stem}.json"
-    summary["json"] = str(summary_path)
-    text = json.dumps(json_safe(summary), indent=2)
-    summary_path.write_text(text + "\n")
+    summary = write_run(result, Path(args.out), f"{point.label}_{scenario.name}_{controller.name}_{backend.name}",
+                        plot=not args.no_plot)
+    csv_path = summary["csv"]
     if args.json:
-        print(text)
+        print(json.dumps(json_safe(summary), indent=2))
     else:
         print(f"{scenario.name} at {point.label} with controller {controller.name} on {backend.name}: {result.status}"
               + (f" at {result.stop['time_s']} s ({result.stop['reason']})" if result.stop else ""))

@@ -14,10 +14,12 @@ absolute difference against the floor instead: a percentage of nearly nothing me
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from harness.errors import HarnessError
 from harness.flight_points import THESIS_POINTS, FlightPoint
 from harness.runner import Result
 
@@ -28,7 +30,7 @@ class SignalTolerance:
     floor: float  # excursion (signal units) below which the signal counts as not excited
 
 
-# Tolerances, as tight as the measured differences allow (README, "Cross-check"): the remaining
+# Tolerances, as tight as the measured differences allow (docs/jsbsim.md, "Cross-check"): the remaining
 # differences come from JSBSim's Adams-Bashforth integration of accelerations one frame old
 # (including the one-frame-old w-dot in the Zwdot and Mwdot terms) against the native RK4, and, at
 # points that blend FC1/FC2 (approach), from JSBSim's fixed inertias in the coupling terms.
@@ -50,7 +52,7 @@ TOLERANCES = {
 }
 SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
 # In a closed loop the controller feeds the integration differences back: rates and surfaces differ by up
-# to 1.9 % measured (README; 0.3 % at a 0.002 s step, so integration, not latency: the backend's State
+# to 1.9 % measured (docs/jsbsim.md; 0.3 % at a 0.002 s step, so integration, not latency: the backend's State
 # has none). Rates, attitudes and surfaces are held to 2 % at most. A roll manoeuvre changes Mach by
 # about 1e-3, a second-order effect of v and u whose integration differences reach 1.15 % of it.
 CLOSED_LOOP_TOLERANCES = {
@@ -133,3 +135,44 @@ def crosscheck(points: Sequence[FlightPoint], scenarios: Sequence[str], controll
             cases.append(case)
             runs[(point.label, scenario_name, controller_name)] = (n, j)
     return cases, runs
+
+
+def plan_cases(controller: str | None, scenarios: Sequence[str] | None) -> list[tuple[str, list[str]]]:
+    """(controller, scenarios) pairs to cross-check: by default the open-loop doublets (or the scenarios
+    given), then the closed-loop cases; with a controller, that controller on the scenarios (or the
+    doublets). Unknown names are refused now, in one sentence."""
+    from controllers import make_controller
+    from harness.scenarios import scenario_by_name
+
+    if controller is None:
+        plan = [("none", list(scenarios or DEFAULT_SCENARIOS))]
+        if not scenarios:
+            plan += [(name, [scenario]) for name, scenario in DEFAULT_CLOSED_LOOP]
+    else:
+        plan = [(controller, list(scenarios or DEFAULT_SCENARIOS))]
+    for name, names in plan:
+        make_controller(name)
+        for scenario in names:
+            scenario_by_name(scenario)
+    return plan
+
+
+def write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
+    """The comparison as CSV (one row per case and signal) and one difference plot per case; the CSV's path."""
+    import pandas as pd
+
+    from harness.plotting import plot_comparison
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    rows = [{"point": c["point"], "scenario": c["scenario"], "controller": c["controller"], "signal": name, **v}
+            for c in cases for name, v in c["signals"].items()]
+    csv_path = out / f"{stem}.csv"
+    pd.DataFrame(rows).to_csv(csv_path, index=False)
+    for case in cases:
+        native, jsbsim = runs[(case["point"], case["scenario"], case["controller"])]
+        plot_comparison(native, jsbsim, case,
+                        out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}.png")
+    return csv_path

@@ -1,6 +1,6 @@
 """The B747 data of NASA CR-2144 (aircraft/b747/) and the one interpolation rule both backends use.
 
-The rule (README, "The aircraft data"): a rectangular table over the Mach breakpoints (the union of
+The rule (docs/model.md, "The aircraft data"): a rectangular table over the Mach breakpoints (the union of
 the ten conditions' Mach numbers) and the three altitudes of the data (0, 20,000, 40,000 ft). Each
 altitude row is filled by linear interpolation in Mach between that row's CR-2144 conditions,
 clamped at the row's ends; a lookup is then bilinear in Mach and altitude, clamped at the table's
