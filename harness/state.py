@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
@@ -41,6 +41,40 @@ class State:
     """
 
     __slots__ = ("values",)
+
+    if TYPE_CHECKING:  # the fields, for type checkers and IDEs (at run time: properties, set below the class)
+        time_s: np.ndarray
+        u_fps: np.ndarray
+        v_fps: np.ndarray
+        w_fps: np.ndarray
+        u_pert_fps: np.ndarray
+        w_pert_fps: np.ndarray
+        p_rad_s: np.ndarray
+        q_rad_s: np.ndarray
+        r_rad_s: np.ndarray
+        phi_rad: np.ndarray
+        theta_rad: np.ndarray
+        psi_rad: np.ndarray
+        theta_pert_rad: np.ndarray
+        altitude_ft: np.ndarray
+        tas_fps: np.ndarray
+        mach: np.ndarray
+        vc_kts: np.ndarray
+        alpha_rad: np.ndarray
+        beta_rad: np.ndarray
+        wdot_fps2: np.ndarray
+        nz_g: np.ndarray
+        elevator_cmd_rad: np.ndarray
+        aileron_cmd_rad: np.ndarray
+        rudder_cmd_rad: np.ndarray
+        elevator_rad: np.ndarray
+        aileron_rad: np.ndarray
+        rudder_rad: np.ndarray
+        rudder_limit_rad: np.ndarray
+        u_gust_fps: np.ndarray
+        v_gust_fps: np.ndarray
+        w_gust_fps: np.ndarray
+
 
     def __init__(self, values: np.ndarray):
         self.values = values

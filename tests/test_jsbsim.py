@@ -17,7 +17,8 @@ from harness.jsbsim.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAU
 from harness.errors import HarnessError
 from harness.flight_points import point_by_name, reference_condition
 from harness.jsbsim.backend import JSBSimBackend
-from harness.jsbsim.model import AIRCRAFT_FILE, DERIVATIVE_PROPERTY, FCS_FILE, aircraft_xml, fcs_xml
+from harness.jsbsim.model import AIRCRAFT_FILE, FCS_FILE, aircraft_xml, fcs_xml
+from harness.jsbsim.properties import DERIVATIVE_PROPERTY
 from harness.jsbsim.scripts import init_file_name, init_xml, script_path, script_xml
 from harness.plant.native import NativeBackend
 from harness.runner import simulate

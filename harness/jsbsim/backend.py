@@ -23,38 +23,15 @@ from harness.plant.aircraft_data import AIRCRAFT_NAME, aircraft_root
 from harness.backend import BackendBase
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
-from harness.jsbsim.model import (
-    COMMAND_PROPERTIES,
-    EARTH_RADIUS_FT,
-    POSITION_PROPERTIES,
-    RUDDER_LIMIT_PROPERTY,
+from harness.jsbsim.model import EARTH_RADIUS_FT
+from harness.jsbsim.properties import (
+    N_INTEGRATED, PSI_ROW, READ_EVERY_STEP, THETA_ROW, COMMAND_PROPERTIES, JSBSIM_INTEGRATORS,
+    JSBSIM_TURBULENCE,
 )
 from harness.plant.native import DEFAULT_DT_S, check_step
 from harness.state import State, sample_time_s
-from harness.plant.turbulence import MODERATE_U20_FPS
 
-# JSBSim properties read every step, in this order: the integrated states (u v w p q r phi theta psi h),
-# their derivatives as JSBSim will integrate them in the next frame, then the rest of the State
-_INTEGRATED = ("velocities/u-fps", "velocities/v-fps", "velocities/w-fps",
-               "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
-               "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad", "position/h-sl-ft")
-_DERIVATIVES = ("accelerations/udot-ft_sec2", "accelerations/vdot-ft_sec2", "accelerations/wdot-ft_sec2",
-                "accelerations/pdot-rad_sec2", "accelerations/qdot-rad_sec2", "accelerations/rdot-rad_sec2",
-                "velocities/phidot-rad_sec", "velocities/thetadot-rad_sec", "velocities/psidot-rad_sec",
-                "velocities/h-dot-fps")
-_READ = (
-    *_INTEGRATED, *_DERIVATIVES,
-    "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps",
-    "velocities/mach", "velocities/vt-fps", "velocities/vc-kts",
-    "aero/force/z-lbs", "inertia/mass-slugs", "aero/reference/gravity-ft_sec2",
-    *POSITION_PROPERTIES, RUDDER_LIMIT_PROPERTY,
-)
-_N_INTEGRATED = len(_INTEGRATED)
-_THETA, _PSI = _INTEGRATED.index("attitude/theta-rad"), _INTEGRATED.index("attitude/psi-rad")
-# JSBSim's own turbulence (FGWinds): Tustin-discretised Dryden, MIL-F-8785C severity 4 (probability of
-# exceedance 1e-3, moderate), 30 kt at 20 ft; seeded through atmosphere/randomseed
-JSBSIM_TURBULENCE = {"atmosphere/turb-type": 4.0, "atmosphere/turbulence/milspec/severity": 4.0,
-                     "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps": MODERATE_U20_FPS}
+
 
 
 def _quiet_jsbsim():
@@ -119,13 +96,7 @@ def validate_aircraft_root(root: Path) -> Path:
     return root
 
 
-# Adams-Bashforth 2 for every state: JSBSim integrates with the accelerations of earlier frames, and
-# one method for all keeps the lag the same for every state (one frame), which the cross-check
-# aligns; JSBSim's default mix (Euler for rotation, AB2/AB3 for translation) shifts them apart.
-JSBSIM_INTEGRATORS = {
-    f"simulation/integrator/{kind}": 3.0
-    for kind in ("rate/rotational", "rate/translational", "position/rotational", "position/translational")
-}
+
 
 
 def level_flight_pitch_rate(reference: ReferenceCondition) -> float:
@@ -187,7 +158,7 @@ class JSBSimBackend(BackendBase):
         self._q0 = np.array([level_flight_pitch_rate(r) for r in self._references])
         self._fdms = [self._new_fdm(r, q0, i) for i, (r, q0) in enumerate(zip(self._references, self._q0))]
         managers = [fdm.get_property_manager() for fdm in self._fdms]
-        self._read_nodes = [[pm.get_node(name) for name in _READ] for pm in managers]
+        self._read_nodes = [[pm.get_node(name) for name in READ_EVERY_STEP] for pm in managers]
         self._command_nodes = [[pm.get_node(name) for name in COMMAND_PROPERTIES] for pm in managers]
         n = len(self._fdms)
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
@@ -232,21 +203,21 @@ class JSBSimBackend(BackendBase):
         columns = []
         for case, (nodes, (u0, w0, q0, theta0), command) in enumerate(zip(self._read_nodes, self._trim, commands)):
             values = [node.get_double_value() for node in nodes]
-            now, derivatives = values[:_N_INTEGRATED], values[_N_INTEGRATED:2 * _N_INTEGRATED]
+            now, derivatives = values[:N_INTEGRATED], values[N_INTEGRATED:2 * N_INTEGRATED]
             history = self._history[case]
             if history is None:  # at run_ic JSBSim starts its derivative history with the current values
-                drift = [0.0] * _N_INTEGRATED
-                drift[_THETA] = -q0 * dt
+                drift = [0.0] * N_INTEGRATED
+                drift[THETA_ROW] = -q0 * dt
                 history = (now, derivatives, [dt * d for d in derivatives], drift)
             before, previous, increment_done, drift = history
             if self._steps:
-                drift = [math.remainder(x - x0 - done, 2 * math.pi) if i == _PSI else x - x0 - done
+                drift = [math.remainder(x - x0 - done, 2 * math.pi) if i == PSI_ROW else x - x0 - done
                          for i, (x, x0, done) in enumerate(zip(now, before, increment_done))]
             increment = [dt * (1.5 * d - 0.5 * d0) for d, d0 in zip(derivatives, previous)]
             self._history[case] = (now, derivatives, increment, drift)
             u, v, w, p, q, r, phi, theta, psi, h = (x + step + extra for x, step, extra in zip(now, increment, drift))
             (u_air, v_air, w_air, mach, vt, vc, z_lbs, mass, g,
-             elevator, aileron, rudder, rudder_limit) = values[2 * _N_INTEGRATED:]
+             elevator, aileron, rudder, rudder_limit) = values[2 * N_INTEGRATED:]
             wind_u, wind_v, wind_w = now[0] - u_air, now[1] - v_air, now[2] - w_air
             ua, va, wa = u - wind_u, v - wind_v, w - wind_w
             vt_next = math.sqrt(ua * ua + va * va + wa * wa)

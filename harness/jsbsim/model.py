@@ -32,6 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.jsbsim.properties import (
+    ALTITUDE_PROPERTY, COMMAND_PROPERTIES, DERIVATIVE_PROPERTY, MACH_PROPERTY, POSITION_PROPERTIES, Q0,
+    RUDDER_LIMIT_PROPERTY, THETA0, U0, W0,
+)
 from harness.plant.actuators import SURFACES, actuator_specs
 from harness.plant.aircraft_data import (
     DERIVATIVES,
@@ -47,18 +51,9 @@ AIRCRAFT_FILE = "b747.xml"
 FCS_FILE = "Systems/b747-fcs.xml"  # JSBSim looks for <system file> in the aircraft's Systems/
 EARTH_RADIUS_FT = EARTH_RADIUS_M * FT_PER_M
 GM_FT3_S2 = G0_FPS2 * EARTH_RADIUS_FT**2
-DERIVATIVE_PROPERTY = "aero/derivatives/{}"
-MACH_PROPERTY = "velocities/mach"
-ALTITUDE_PROPERTY = "position/h-sl-ft"
 
-# JSBSim properties the harness reads and writes
-# The reference condition is the run's initial condition, read back from JSBSim's ic/ properties
-# (set at reset by the backend, or by an initialisation file in a script)
-U0, W0, THETA0 = "ic/u-fps", "ic/w-fps", "ic/theta-rad"
-Q0 = "aero/reference/q0-rad_sec"
-COMMAND_PROPERTIES = tuple(f"fcs/{s}-cmd-rad" for s in SURFACES)
-POSITION_PROPERTIES = tuple(f"fcs/{s}-pos-rad" for s in SURFACES)
-RUDDER_LIMIT_PROPERTY = "fcs/rudder-limit-rad"
+
+
 
 
 def _number(x: float) -> str:

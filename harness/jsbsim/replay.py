@@ -1,6 +1,6 @@
 """Run a JSBSim script (scripts/*.xml) and replay its logged surface commands on the native plant.
 
-The script's CSV must log the columns of harness.jsbsim.scripts.SCRIPT_OUTPUTS (its own scripts do).
+The script's CSV must log the columns of harness.jsbsim.properties.SCRIPT_OUTPUTS (its own scripts do).
 The native plant starts at the trim of the script's initial Mach and altitude (read from the first
 CSV row) and is driven by the script's surface commands; the two are compared as in the cross-check.
 """
@@ -16,7 +16,7 @@ import pandas as pd
 from harness.state import Surfaces
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
-from harness.jsbsim.scripts import SCRIPT_OUTPUTS
+from harness.jsbsim.properties import SCRIPT_OUTPUTS
 from harness.runner import MAX_DURATION_S, Result
 
 

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from harness.plant.aircraft_data import aircraft_dir, aircraft_root
 from harness.flight_points import THESIS_POINTS, point_by_name, reference_condition
-from harness.jsbsim.backend import JSBSIM_INTEGRATORS, level_flight_pitch_rate
+from harness.jsbsim.backend import level_flight_pitch_rate
+from harness.jsbsim.properties import JSBSIM_INTEGRATORS, SCRIPT_OUTPUTS
 from harness.units import RAD_PER_DEG
 
 SCRIPT_DT_S = 0.01
@@ -32,18 +33,7 @@ DOUBLETS = (
     ("fcs/aileron-cmd-rad", 11.0, 2.0, 1.0),
     ("fcs/rudder-cmd-rad", 21.0, 2.0, 1.0),
 )
-# CSV columns: caption (a State field name) and JSBSim property
-SCRIPT_OUTPUTS = (
-    ("u_fps", "velocities/u-aero-fps"), ("v_fps", "velocities/v-aero-fps"), ("w_fps", "velocities/w-aero-fps"),
-    ("p_rad_s", "velocities/p-aero-rad_sec"), ("q_aero_rad_s", "velocities/q-aero-rad_sec"),
-    ("r_rad_s", "velocities/r-aero-rad_sec"), ("q0_rad_s", "aero/reference/q0-rad_sec"),
-    ("phi_rad", "attitude/phi-rad"), ("theta_rad", "attitude/theta-rad"), ("psi_rad", "attitude/psi-rad"),
-    ("altitude_ft", "position/h-sl-ft"), ("mach", "velocities/mach"), ("alpha_rad", "aero/alpha-rad"),
-    ("beta_rad", "aero/beta-rad"),
-    ("elevator_cmd_rad", "fcs/elevator-cmd-rad"), ("aileron_cmd_rad", "fcs/aileron-cmd-rad"),
-    ("rudder_cmd_rad", "fcs/rudder-cmd-rad"),
-    ("elevator_rad", "fcs/elevator-pos-rad"), ("aileron_rad", "fcs/aileron-pos-rad"), ("rudder_rad", "fcs/rudder-pos-rad"),
-)
+
 
 
 def init_file_name(point_name: str) -> str:
