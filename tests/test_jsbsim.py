@@ -196,12 +196,13 @@ def test_every_script_runs_and_matches_the_native_plant(point_name):
         assert case["signals"][name]["excited"]
 
 
-def test_script_runs_with_the_jsbsim_command_line_program(tmp_path):
+@pytest.mark.parametrize("point_name", DEFAULT_POINTS)
+def test_every_script_runs_with_the_jsbsim_command_line_program(tmp_path, point_name):
     program = Path(sys.executable).parent / "jsbsim"
     if not program.exists():
         pytest.skip("the jsbsim program is not installed beside this Python")
     done = subprocess.run([str(program), f"--root={aircraft_root()}", "--simulation-rate=100",
-                           f"--outputpath={tmp_path}", "--nohighlight", str(script_path("descent"))],
+                           f"--outputpath={tmp_path}", "--nohighlight", str(script_path(point_name))],
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout[-2000:]
     (csv,) = tmp_path.glob("*.csv")
