@@ -30,7 +30,9 @@ def envelope_maps(results: pd.DataFrame, out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     written = []
-    grid = results[results["point"].str.startswith("M")]
+    from harness.flight_points import named_points
+
+    grid = results[~results["point"].isin(named_points())]  # the [points] Mach x altitude grid
     if grid.empty:
         return written
     for (controller, params), rows in grid.groupby(["controller", "params"], sort=False):
