@@ -29,12 +29,12 @@ from controllers.ndi import DESIRED_DYNAMICS
 from controllers.base import Controller
 from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
-from harness.flight_points import THESIS_POINTS, FlightPoint, parse_point
+from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, FlightPoint, parse_point
 from harness.runner import CASE_TIME_LIMIT_S, Result, result_metrics, simulate
 from harness.scenarios import scenario_by_name
 
 FOUR_POINTS = tuple(THESIS_POINTS)  # thesis Table 7.3
-CHAPTER_8_CRUISE = "cruise-ch8"
+(CHAPTER_8_CRUISE,) = CHAPTER_8_POINTS  # thesis 8.2.2-8.2.3
 STEP_WINDOW_S = 10.0  # graded window after a step where the thesis states none (module docstring)
 APPENDIX_C_POINTS = ("FC5", "FC6", "FC7", "FC8", "FC9", "FC10")
 
@@ -84,7 +84,6 @@ def points_of(names) -> list[FlightPoint]:
     return [parse_point(name) for name in names]
 
 
-NDI_KINDS = DESIRED_DYNAMICS
 _PULSE = {"window_s": None, "window_source": "the 5 s plateau of the thesis's 1 deg/s pulse (8.2.2)"}
 _CH8 = {"design_point": CHAPTER_8_CRUISE}
 CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
@@ -93,15 +92,15 @@ CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
              extra_signal="mach", window_s=None, window_source="the whole run (the thesis's figures show the first "
              "seconds and the departure that follows)"),
     Campaign("ndi-desired-dynamics", "7.6, 7.7", "NDI: four desired dynamics at cruise, 1 deg/s q-step",
-             tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"]) for k in NDI_KINDS)),
+             tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"]) for k in DESIRED_DYNAMICS)),
     Campaign("ndi-reference-model", "7.9", "NDI with the reference model 64/(s^2+16s+64) at cruise",
-             tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"], reference_model=1.0) for k in NDI_KINDS)),
+             tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"], reference_model=1.0) for k in DESIRED_DYNAMICS)),
     Campaign("ndi-design-points", "7.10-7.13", "NDI: 4 desired dynamics x 4 design points x 4 test points",
              tuple(_s(f"{k.upper()} designed at {d}", f"ndi-{k}", "q-step", FOUR_POINTS, design_point=d)
-                   for d in FOUR_POINTS for k in NDI_KINDS)),
+                   for d in FOUR_POINTS for k in DESIRED_DYNAMICS)),
     Campaign("ndi-lateral", "7.14, 7.15", "Lateral NDI at cruise: p and r steps",
              tuple(_s(f"{k.upper()} {axis}", f"ndi-lateral-{k}", f"{axis}-step", ["cruise"])
-                   for axis in ("p", "r") for k in NDI_KINDS)),
+                   for axis in ("p", "r") for k in DESIRED_DYNAMICS)),
     Campaign("smc-gain-cruise", "8.3, 8.5, 8.6", "SMC with the sign function, gain k, 1 deg/s pulse at chapter 8's "
              "cruise (M 0.85 / 40,000 ft)",
              tuple(_s(f"k = {k}", "smc-sign", "q-pulse", [CHAPTER_8_CRUISE], k=k, **_CH8) for k in (0.45, 0.07, 0.01)),
@@ -236,21 +235,26 @@ def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callab
     return runs
 
 
-def metrics_table(names, runs: CampaignRuns) -> pd.DataFrame:
-    """One row per campaign x series x point: status, the graded window (s after the step) and every
-    metric of the response over it (``graded_window_s``)."""
-    rows = []
+def graded_cases(names, runs: CampaignRuns):
+    """Every campaign x series x point, in order: (its row: status, the graded window in s after the step
+    and every metric of the response over it, ``graded_window_s``; and what it was computed from: the
+    campaign, series, scenario, result and window)."""
     for name in names:
         campaign = CAMPAIGNS[name]
         for series in campaign.series:
             scenario = scenario_by_name(series.scenario)
             for point_name, result in zip(series.points, runs.results[series.key()]):
                 window = graded_window_s(campaign, scenario, result.metadata["duration_s"])
-                rows.append({"campaign": name, "series": series.label, "controller": series.controller,
-                             "scenario": series.scenario, "point": point_name, "status": result.status,
-                             "window_s": window[1] - window[0],
-                             **result_metrics(result.data, scenario, result.metadata["duration_s"], window)})
-    return pd.DataFrame(rows)
+                row = {"campaign": name, "series": series.label, "controller": series.controller,
+                       "scenario": series.scenario, "point": point_name, "status": result.status,
+                       "window_s": window[1] - window[0],
+                       **result_metrics(result.data, scenario, result.metadata["duration_s"], window)}
+                yield row, (campaign, series, scenario, result, window)
+
+
+def metrics_table(names, runs: CampaignRuns) -> pd.DataFrame:
+    """One row per campaign x series x point: status, the graded window and the metrics (``graded_cases``)."""
+    return pd.DataFrame([row for row, _ in graded_cases(names, runs)])
 
 
 def histories(names, runs: CampaignRuns, signals=("q_rad_s", "p_rad_s", "r_rad_s", "elevator_rad")) -> pd.DataFrame:

@@ -18,15 +18,13 @@ from harness.assess.campaigns import (
     CAMPAIGNS,
     FOUR_POINTS,
     CampaignRuns,
-    graded_window_s,
-    metrics_table,
+    graded_cases,
     points_of,
 )
 from harness.flight_points import reference_condition
 from harness.plant.aircraft_data import default_schedule
 from harness.plant.atmosphere import gravity_fps2
 from harness.runner import result_metrics
-from harness.scenarios import scenario_by_name
 
 # points flown in the terminal flight phase (MIL-F-8785C Category C); all others are Category B
 CATEGORY_C_POINTS = ("approach", "FC1", "FC2")
@@ -54,44 +52,38 @@ def grade(names, runs: CampaignRuns) -> pd.DataFrame:
     steady-state error against the demand (``sse_*``), the civil requirements (``civil_*``), each with the
     reason it failed, the LOES short-period level, the dropback of a pulse, and, for step runs graded over
     a shorter window than the run, the same verdicts over the whole run (``long_*``)."""
-    table = metrics_table(names, runs)
-    extra = []
-    for name in names:
-        campaign = CAMPAIGNS[name]
-        for series in campaign.series:
-            scenario = scenario_by_name(series.scenario)
-            tracking = scenario.tracking
-            for point_name, point, result in zip(series.points, points_of(series.points), runs.results[series.key()]):
-                duration = result.metadata["duration_s"]
-                window = graded_window_s(campaign, scenario, duration)
-                m = result_metrics(result.data, scenario, duration, window)
-                row = {**_verdict_columns("t72", criteria.table_7_2(m)),
-                       **_verdict_columns("sse", criteria.steady_state_error(m))}
-                d = result.data
-                inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
-                amplitude = scenario.amplitude_rad()
-                if inside.sum() >= 3:
-                    civil = criteria.civil_requirements(
-                        d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
-                        point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
-                        m["control_activity_pct"] if series.turbulence else None)
-                else:
-                    civil = criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
-                row.update(_verdict_columns("civil", civil))
-                full_run = scenario.metric_window_s(duration)
-                if scenario.shape == "step" and window != full_run:
-                    long = result_metrics(d, scenario, duration, full_run)
-                    row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
-                               long_steady_state_error_pct=long["steady_state_error_pct"],
-                               long_t72_pass=criteria.table_7_2(long).passed,
-                               long_sse_pass=criteria.steady_state_error(long).passed)
-                if inside.sum() >= 3:
-                    row.update(_equivalent_system(series, point, point_name, d, inside, amplitude, tracking.signal))
-                if series.scenario == "q-pulse" and result.status == "ok":
-                    row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
-                                                 d["theta_pert_rad"].to_numpy(), window[1]))
-                extra.append(row)
-    return pd.concat([table, pd.DataFrame(extra)], axis=1)
+    rows = []
+    for row, (campaign, series, scenario, result, window) in graded_cases(names, runs):
+        m, d, tracking = row, result.data, scenario.tracking
+        point = points_of([row["point"]])[0]
+        duration = result.metadata["duration_s"]
+        row = {**row, **_verdict_columns("t72", criteria.table_7_2(m)),
+               **_verdict_columns("sse", criteria.steady_state_error(m))}
+        inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
+        amplitude = scenario.amplitude_rad()
+        measured = inside.sum() >= 3
+        if measured:
+            civil = criteria.civil_requirements(
+                d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
+                point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
+                m["control_activity_pct"] if series.turbulence else None)
+        else:
+            civil = criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
+        row.update(_verdict_columns("civil", civil))
+        full_run = scenario.metric_window_s(duration)
+        if scenario.shape == "step" and window != full_run:
+            long = result_metrics(d, scenario, duration, full_run)
+            row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
+                       long_steady_state_error_pct=long["steady_state_error_pct"],
+                       long_t72_pass=criteria.table_7_2(long).passed,
+                       long_sse_pass=criteria.steady_state_error(long).passed)
+        if measured:
+            row.update(_equivalent_system(series, point, row["point"], d, inside, amplitude, tracking.signal))
+        if series.scenario == "q-pulse" and result.status == "ok":
+            row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
+                                         d["theta_pert_rad"].to_numpy(), window[1]))
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:
