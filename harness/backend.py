@@ -81,13 +81,25 @@ _JSBSIM_ONLY = {"aircraft_root_dir": "the native plant reads aircraft/b747 itsel
 _OPTION_NAMES = {"aircraft_root_dir": "--aircraft-root"}  # as the command line spells them
 
 
+def backend_class(name: str) -> type:
+    """The class of the backend ``name`` (its ``max_batch`` and the rest), refused when unknown."""
+    if name not in BACKEND_NAMES:
+        raise HarnessError(f"Unknown backend '{name}'; known backends: {', '.join(BACKEND_NAMES)}.")
+    if name == "native":
+        from harness.plant.native import NativeBackend
+
+        return NativeBackend
+    from harness.jsbsim.backend import JSBSimBackend
+
+    return JSBSimBackend
+
+
 def make_backend(name: str = "native", *, dt_s: float | None = None, turbulence: str | None = None, seed: int = 0,
                  case_seeds=None, **options) -> Backend:
     """The backend ``name`` with its options: ``dt_s``; ``turbulence`` (None or "moderate", seeded by ``seed``,
     or per case by ``case_seeds`` on the native plant); native only: equations, rudder_variant, actuators,
     schedule, derivative_scales; JSBSim only: aircraft_root_dir. None for an option means its default."""
-    if name not in BACKEND_NAMES:
-        raise HarnessError(f"Unknown backend '{name}'; known backends: {', '.join(BACKEND_NAMES)}.")
+    cls = backend_class(name)
     if turbulence not in (None, *TURBULENCE):
         raise HarnessError(f"Turbulence '{turbulence}' is not available; accepted: {', '.join(TURBULENCE)}.")
     known = set(_NATIVE_ONLY) | set(_JSBSIM_ONLY)
@@ -95,23 +107,19 @@ def make_backend(name: str = "native", *, dt_s: float | None = None, turbulence:
     if unknown:
         raise HarnessError(f"Unknown backend option '{unknown[0]}'; accepted: dt_s, turbulence, seed, "
                            f"{', '.join(sorted(known))}.")
+    from harness.plant.native import DEFAULT_DT_S
+
     given = {k: v for k, v in options.items() if v is not None}
+    dt_s = DEFAULT_DT_S if dt_s is None else dt_s
     if name == "native":
-        from harness.plant.native import DEFAULT_DT_S, NativeBackend
         from harness.plant.turbulence import DrydenTurbulence
 
         for option, why in _JSBSIM_ONLY.items():
             if option in given:
                 raise HarnessError(f"{_OPTION_NAMES[option]} applies to the jsbsim backend only; {why}.")
-        dryden = None
-        if turbulence:
-            dryden = DrydenTurbulence(turbulence, seed, case_seeds=case_seeds)
-        return NativeBackend(dt_s=DEFAULT_DT_S if dt_s is None else dt_s, turbulence=dryden, **given)
-    from harness.jsbsim.backend import JSBSimBackend
-    from harness.plant.native import DEFAULT_DT_S
-
+        dryden = DrydenTurbulence(turbulence, seed, case_seeds=case_seeds) if turbulence else None
+        return cls(dt_s=dt_s, turbulence=dryden, **given)
     for option, why in _NATIVE_ONLY.items():
-        if option in given and given[option] != _NATIVE_DEFAULTS[option]:
+        if option in given and (_NATIVE_DEFAULTS[option] is None or given[option] != _NATIVE_DEFAULTS[option]):
             raise HarnessError(f"--{option.replace('_', '-')} {given[option]} applies to the native backend only; {why}.")
-    return JSBSimBackend(dt_s=DEFAULT_DT_S if dt_s is None else dt_s, aircraft_root_dir=given.get("aircraft_root_dir"),
-                         turbulence_seed=seed if turbulence else None)
+    return cls(dt_s=dt_s, aircraft_root_dir=given.get("aircraft_root_dir"), turbulence_seed=seed if turbulence else None)

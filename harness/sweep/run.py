@@ -34,20 +34,11 @@ WORKER_LOST = "worker lost twice"
 SCHEDULER_TIMEOUT_S = 10.0
 
 
-def max_batch(backend_name: str) -> int | None:
-    """How many cases one unit of this backend may hold (the backend's own limit)."""
-    if backend_name == "jsbsim":
-        from harness.jsbsim.backend import JSBSimBackend
-
-        return JSBSimBackend.max_batch
-    from harness.plant.native import NativeBackend
-
-    return NativeBackend.max_batch
-
-
 def work_units(spec: SweepSpec, skip: set[str] = frozenset()) -> Iterator[tuple[str, list[Case]]]:
     """(unit key, cases) in spec order, lazily; cases already done are left out."""
-    limits = {name: max_batch(name) for name in spec.backends}
+    from harness.backend import backend_class
+
+    limits = {name: backend_class(name).max_batch for name in spec.backends}
     for key, group in itertools.groupby(spec.cases(), key=Case.batch_key):
         size = min(spec.batch_size, limits[key[0]] or spec.batch_size)
         while True:
@@ -107,12 +98,9 @@ def _run_unit(cases, levels, histories, time_limit_s):
         for i, case in enumerate(cases):
             for name, factor in case.scales:
                 scales[TABLE_QUANTITIES.index(name), i] = factor
-    turbulence = "moderate" if first.turbulence == "moderate" else None
-    if first.backend == "native":
-        backend = make_backend("native", dt_s=first.dt_s, turbulence=turbulence, case_seeds=seeds,
-                               derivative_scales=scales)
-    else:
-        backend = make_backend("jsbsim", dt_s=first.dt_s, turbulence=turbulence, seed=first.seed)
+    # the native plant seeds each case's turbulence by its own seed, JSBSim the unit's by the first
+    backend = make_backend(first.backend, dt_s=first.dt_s, turbulence="moderate" if first.turbulence == "moderate" else None,
+                           seed=first.seed, case_seeds=seeds, derivative_scales=scales)
     controller = make_controller(first.controller, dict(first.params))
     scenario = scenario_by_name(first.scenario)
     results = simulate(backend, controller, scenario, points, first.duration_s,

@@ -98,9 +98,10 @@ class ResultStore:
         foreign = 0
         for part in sorted(self.parts.glob("*.parquet")):
             history = self.histories / part.name
-            problem = verify(part) or (verify(history) if history.exists() else None)
+            which, problem = part, verify(part)
+            if problem is None and history.exists():
+                which, problem = history, verify(history)
             if problem is not None:
-                which = part if verify(part) else history
                 report(f"corrupt store file {which.name} in {which.parent.name}/ ({problem}): its cases are run again")
                 self._remove_unit(part.stem)
                 continue
