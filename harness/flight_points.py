@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,6 +34,7 @@ class FlightPoint:
 
     @property
     def label(self) -> str:
+        """The one spelling of a point in files and tables: its name, or ``M0.6_30000ft``."""
         return self.name or f"M{self.mach:g}_{self.altitude_ft:g}ft"
 
 
@@ -51,17 +53,24 @@ def point_by_name(name: str) -> FlightPoint:
     return points[name]
 
 
+_LABEL = re.compile(r"M(?P<mach>[^_/]+)_(?P<altitude>[^_/]+)ft")
+
+
 def parse_point(text: str) -> FlightPoint:
-    """The one reading of a flight point given as text: a name (``cruise``, ``FC8``) or ``MACH/ALTITUDE_FT``
-    (``0.8/40000``) inside the data envelope."""
-    if "/" not in text:
+    """The one reading of a flight point given as text: a name (``cruise``, ``FC8``), ``MACH/ALTITUDE_FT``
+    (``0.8/40000``) or a point's own label (``M0.8_40000ft``), inside the data envelope."""
+    label = _LABEL.fullmatch(text)
+    if label:
+        mach_text, altitude_text = label["mach"], label["altitude"]
+    elif "/" in text:
+        mach_text, _, altitude_text = text.partition("/")
+    else:
         return point_by_name(text)
-    mach_text, _, altitude_text = text.partition("/")
     try:
         mach, altitude_ft = float(mach_text), float(altitude_text)
     except ValueError:
         raise HarnessError(f"Flight point '{text}' is neither a named point ({', '.join(named_points())}) nor "
-                           "MACH/ALTITUDE_FT such as 0.8/40000.") from None
+                           "MACH/ALTITUDE_FT such as 0.8/40000 (or its label, M0.8_40000ft).") from None
     return point_at(mach, altitude_ft)
 
 

@@ -71,3 +71,16 @@ def test_no_module_is_over_400_lines():
     root = Path(harness.__file__).parents[1]
     for module in [*root.glob("harness/**/*.py"), *root.glob("controllers/*.py")]:
         assert len(module.read_text().splitlines()) <= 400, module
+
+
+def test_one_point_label_read_back_by_the_one_parser():
+    from harness.flight_points import FlightPoint, parse_point
+    from harness.sweep.spec import _points
+
+    grid = _points({"mach": [0.6], "altitude_ft": [30000]})
+    assert grid == ((FlightPoint(0.6, 30000.0).label, 0.6, 30000.0),) and grid[0][0] == "M0.6_30000ft"
+    for text in ("M0.6_30000ft", "0.6/30000"):
+        assert parse_point(text) == FlightPoint(0.6, 30000.0)
+    assert parse_point("cruise").label == "cruise"
+    with pytest.raises(HarnessError, match="Mach 0.95 is outside the data envelope"):
+        parse_point("M0.95_30000ft")

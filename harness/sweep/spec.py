@@ -30,7 +30,7 @@ import numpy as np
 
 from harness.plant.aircraft_data import TABLE_QUANTITIES, default_schedule
 from harness.errors import HarnessError
-from harness.flight_points import named_points
+from harness.flight_points import FlightPoint, named_points
 from harness.plant.actuators import actuator_specs, max_step_s
 from harness.plant.native import DEFAULT_DT_S
 from harness.runner import CASE_TIME_LIMIT_S, MAX_DURATION_S
@@ -346,7 +346,7 @@ def _points(section: dict) -> tuple:
             for altitude in _list(section["altitude_ft"], "points.altitude_ft", float):
                 if not h_lo <= altitude <= h_hi:
                     _refuse(f"points.altitude_ft holds {altitude:g}, outside the data envelope {h_lo:g} to {h_hi:g} ft.")
-                points.append((f"M{mach:g}/{altitude:g}ft", float(mach), float(altitude)))
+                points.append((FlightPoint(float(mach), float(altitude)).label, float(mach), float(altitude)))
     if not points:
         _refuse("[points] gives no flight point: set names, or mach with altitude_ft.")
     by_condition = {}
