@@ -4,8 +4,11 @@ process pool (the default) or on a Dask cluster, stored as they finish, resumabl
 A work unit is up to ``batch_size`` consecutive cases with the same batch key (same backend,
 controller and parameters, scenario, turbulence). Native units run as one vectorised batch; JSBSim
 units run one FDM per case. The units depend only on the spec, so every executor computes the same
-numbers. Locally each unit runs in a child process of its own (serially too). A unit whose process dies
-is retried once, then its cases are recorded as failed; a unit that raises is run again case by case,
+numbers. Locally each unit runs in a child process of its own (serially too), which dies with the sweep
+(SIGTERM, SIGKILL or Ctrl-C of the parent leave no worker behind). A case that stops (diverged,
+non-finite command), even before its step, has null metrics and its batch-mates keep theirs. A unit whose
+process dies is retried once, then its cases are recorded as failed (``worker lost twice: ...``, saying
+how it ended); a unit that raises, or whose controller fails the whole batch, is run again case by case,
 so that only the cases that fail alone are recorded as failed, each with its reason; the sweep goes on.
 """
 
