@@ -23,7 +23,7 @@ __version__ = "0.1.0"
 # public name -> module that defines it
 _PUBLIC = {
     "simulate": "harness.runner",
-    "Result": "harness.runner",
+    "Result": "harness.results",
     "make_backend": "harness.backend",
     "Backend": "harness.backend",
     "NativeBackend": "harness.plant.native",

@@ -14,7 +14,7 @@ import numpy as np
 from harness.errors import HarnessError
 
 if TYPE_CHECKING:
-    from harness.runner import Result
+    from harness.results import Result
 
 
 def json_safe(value):

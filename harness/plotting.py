@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.runner import Result
+from harness.results import Result
 
 
 def _pyplot():

@@ -11,26 +11,20 @@ JSBSim's do): the Result records when and how far.
 from __future__ import annotations
 
 import contextlib
-import functools
-import platform
 import signal
 import threading
-from dataclasses import dataclass, field
-from importlib import metadata
-from typing import Literal, Sequence, get_args
+from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
-import pandas as pd
 
 from harness import containment
-from harness.plant.actuators import Surfaces, actuator_specs
-from harness.plant.aircraft_data import default_schedule
 from harness.backend import Backend
 from harness.errors import HarnessError
-from harness.flight_points import FlightPoint, ReferenceCondition
-from harness.metrics import ALL_METRIC_KEYS, step_metrics
+from harness.flight_points import FlightPoint
+from harness.results import Result, case_result
 from harness.scenarios import Scenario
-from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, ControllerLike, State, sample_time_s
+from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, ControllerLike, State, Surfaces, sample_time_s
 from harness.units import RAD_PER_DEG
 
 # Physical bounds beyond which a case is called diverged: |value| <= bound, or low <= value <= high.
@@ -46,46 +40,8 @@ DIVERGENCE_BOUNDS = {
     "altitude_ft": (-1000.0, 100000.0),
 }
 MAX_DURATION_S = 3600.0
-# how a case ended: ran its duration, left the physical bounds, got a non-finite command, its controller
-# raised or returned the wrong shape, or its controller blew the wall-time limit
-Status = Literal["ok", "diverged", "nonfinite-command", "controller-error", "timeout"]
-STATUSES: tuple[Status, ...] = get_args(Status)
 CASE_TIME_LIMIT_S = 300.0  # wall time a case may take in assess and sweeps before a blocking controller stops
 MAX_RECORD_BYTES = 4 * 2**30  # the time histories one simulate call may hold
-
-
-@dataclass
-class Result:
-    """One case: its time histories, what produced them, and how the run ended."""
-
-    data: pd.DataFrame
-    metadata: dict
-    status: Status = "ok"
-    stop: dict | None = None  # {"time_s": .., "reason": ..} when the run stopped early
-    envelope: dict = field(default_factory=dict)
-    metrics: dict = field(default_factory=dict)
-    point: FlightPoint | None = None  # where the case flew (also in metadata, for the JSON)
-    reference: ReferenceCondition | None = None  # its trim
-
-    def summary(self) -> dict:
-        return {
-            "status": self.status,
-            "stop": self.stop,
-            "envelope": self.envelope,
-            "metrics": self.metrics,
-            "metadata": self.metadata,
-        }
-
-
-@functools.lru_cache(maxsize=1)
-def package_versions() -> dict[str, str]:
-    versions = {"python": platform.python_version()}
-    for package in ("b747-harness", "numpy", "scipy", "pandas"):
-        try:
-            versions[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
-            versions[package] = "not installed"
-    return versions
 
 
 def check_work(n_steps: int, n_fields: int, n_cases: int) -> None:
@@ -135,6 +91,16 @@ def _divergences(state, alive: np.ndarray) -> list[tuple[int, str]]:
     return sorted(found.items())
 
 
+@dataclass(frozen=True)
+class Group:
+    """Cases of one lockstep batch that share a controller and a scenario: the controller sees only its
+    own cases (a slice of the batch's State) and its own scenario's command."""
+
+    controller: ControllerLike
+    scenario: Scenario
+    points: Sequence[FlightPoint]
+
+
 def simulate(
     backend: Backend,
     controller: ControllerLike,
@@ -156,24 +122,57 @@ def simulate(
     wall time: a controller that blocks or crawls stops every live case as ``timeout``. A controller
     that raises, or returns surfaces of the wrong shape, stops them as ``controller-error``.
     """
-    duration_s = scenario.duration_s if duration_s is None else float(duration_s)
+    (results,) = simulate_groups(backend, [Group(controller, scenario, points)], duration_s, seed, sensor_noise,
+                                 noise_seeds, fields, time_limit_s)
+    return results
+
+
+def simulate_groups(
+    backend: Backend,
+    groups: Sequence[Group],
+    duration_s: float | None = None,
+    seed: int | None = None,
+    sensor_noise: dict[str, float] | None = None,
+    noise_seeds=None,
+    fields: tuple[str, ...] | None = None,
+    time_limit_s: float | None = None,
+) -> list[list[Result]]:
+    """Many controllers, scenarios and points in one lockstep batch on one backend: one list of Results per
+    group, each case's numbers exactly those of its group run alone (``simulate``, whose options these
+    are; case i of the batch is case i of the concatenated points). A controller's failure stops its own
+    group's cases; a timeout stops every live case. The scenarios must share a duration unless
+    ``duration_s`` is given."""
+    if not groups:
+        return []
+    if duration_s is None:
+        durations = {g.scenario.duration_s for g in groups}
+        if len(durations) > 1:
+            raise HarnessError(f"The groups' scenarios last {sorted(durations)} s; a batch needs one duration_s.")
+        (duration_s,) = durations
+    duration_s = float(duration_s)
     check_duration(duration_s)
+    points = [point for g in groups for point in g.points]
     state = backend.reset(points)
     dt = backend.dt_s
-    controller.reset(state, dt)
     n_cases = state.n_cases
+    bounds = np.cumsum([0] + [len(g.points) for g in groups])
+    slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+    whole = len(groups) == 1  # one group sees the batch's own State, not a copy of it
+    for g, cases in zip(groups, slices):
+        g.controller.reset(state if whole else _cases_of(state, cases), dt)
     n_steps = int(round(duration_s / dt))
-    recorded = _recorded_fields(fields, scenario)
+    recorded = _recorded_fields(fields, [g.scenario for g in groups])
     check_work(n_steps, len(recorded), n_cases)
     rows = np.array([STATE_INDEX[name] for name in recorded])
     record = np.full((n_steps + 1, len(recorded), n_cases), np.nan)
-    commands = {name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS}
-    signals: dict[str, np.ndarray] = {}  # the controller's own signals, recorded after each update
+    commands = [{name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS} for _ in groups]
+    signals: list[dict[str, np.ndarray]] = [{} for _ in groups]  # each controller's own signals
     alive = np.ones(n_cases, dtype=bool)
     last_row = np.full(n_cases, n_steps)
     stops: list[dict | None] = [None] * n_cases
     statuses = ["ok"] * n_cases
     noise = _SensorNoise(sensor_noise, noise_seeds, seed, n_cases) if sensor_noise else None
+    names = [g.controller.name or type(g.controller).__name__ for g in groups]
 
     def stop(case: int, k: int, status: str, reason: str) -> None:
         alive[case] = False
@@ -181,11 +180,10 @@ def simulate(
         statuses[case] = status
         stops[case] = {"time_s": sample_time_s(k, dt), "reason": reason}
 
-    def stop_all(k: int, status: str, reason: str) -> None:
-        for case in np.nonzero(alive)[0]:
+    def stop_all(k: int, status: str, reason: str, cases: slice = slice(None)) -> None:
+        for case in np.nonzero(alive[cases])[0] + (cases.start or 0):
             stop(int(case), k, status, reason)
 
-    name = controller.name or type(controller).__name__
     k = 0
     try:
         with _time_limit(time_limit_s):
@@ -194,50 +192,71 @@ def simulate(
                     stop(case, k, "diverged", reason)
                 record[k] = state.values[rows]
                 t = sample_time_s(k, dt)
-                command = scenario.command(t)
-                for field_name in COMMAND_FIELDS:
-                    commands[field_name][k] = getattr(command, field_name)
+                group_commands = [g.scenario.command(t) for g in groups]
+                for command, recorded_commands in zip(group_commands, commands):
+                    for field_name in COMMAND_FIELDS:
+                        recorded_commands[field_name][k] = getattr(command, field_name)
                 if k == n_steps or not alive.any():
                     break
-                try:
-                    surfaces = controller.update(t, noise.seen(state) if noise else state, command)
-                    for signal_name, value in controller.signals().items():
-                        if signal_name not in signals:
-                            signals[signal_name] = np.full((n_steps + 1, n_cases), np.nan)
-                        signals[signal_name][k] = value
-                except _Timeout:
-                    raise
-                except (Exception, SystemExit) as exc:  # a plug-in's failure stops its cases, not the harness
-                    stop_all(k, "controller-error", f"controller '{name}' raised {type(exc).__name__} in update: {exc}")
+                seen = noise.seen(state) if noise else state
+                demanded = np.zeros((3, n_cases))
+                for g, cases, command, name, group_signals in zip(groups, slices, group_commands, names, signals):
+                    if not alive[cases].any():
+                        continue
+                    surfaces = _update(g.controller, name, t, seen if whole else _cases_of(seen, cases), command,
+                                       group_signals, k, n_steps)
+                    if isinstance(surfaces, str):
+                        stop_all(k, "controller-error", surfaces, cases)
+                        continue
+                    demanded[:, cases] = surfaces
+                    finite = np.isfinite(surfaces).all(axis=0)
+                    for case in np.nonzero(alive[cases] & ~finite)[0] + cases.start:
+                        stop(int(case), k, "nonfinite-command", f"controller '{name}' returned a non-finite surface command")
+                if not alive.any():
                     break
-                except KeyboardInterrupt as exc:
-                    if not containment.CONTAINED:  # Ctrl-C at the terminal: the user's, not the controller's
-                        raise
-                    stop_all(k, "controller-error", f"controller '{name}' raised {type(exc).__name__} in update")
-                    break
-                try:
-                    surfaces = Surfaces(*surfaces).for_cases(n_cases)
-                except (TypeError, ValueError) as exc:
-                    stop_all(k, "controller-error", f"controller '{name}' returned surfaces that are not three "
-                                                    f"arrays of shape ({n_cases},) ({exc})")
-                    break
-                finite = (np.isfinite(surfaces.elevator_rad) & np.isfinite(surfaces.aileron_rad)
-                          & np.isfinite(surfaces.rudder_rad))
-                for case in np.nonzero(alive & ~finite)[0]:
-                    stop(int(case), k, "nonfinite-command", f"controller '{name}' returned a non-finite surface command")
                 # stopped cases are held at zero command; their numbers no longer matter
-                surfaces = Surfaces(*(np.where(alive, s, 0.0) for s in surfaces))
+                demanded = np.where(alive, demanded, 0.0)
                 quiet = np.errstate(all="ignore") if not alive.all() else contextlib.nullcontext()
                 with quiet:
-                    state = backend.step(surfaces)
+                    state = backend.step(Surfaces(*demanded))
     except _Timeout:
-        stop_all(k, "timeout", f"controller '{name}' did not finish within the time limit of {time_limit_s:g} s")
+        stop_all(k, "timeout", f"controller '{', '.join(dict.fromkeys(names))}' did not finish within the time "
+                               f"limit of {time_limit_s:g} s")
 
     return [
-        _case_result(i, record, recorded, commands, signals, last_row[i], statuses[i], stops[i], backend,
-                     controller, scenario, points[i], duration_s, seed)
-        for i in range(n_cases)
+        [case_result(i, i - cases.start, record, recorded, commands[j], signals[j], last_row[i], statuses[i],
+                      stops[i], backend, g.controller, g.scenario, points[i], duration_s, seed)
+         for i in range(cases.start, cases.stop)]
+        for j, (g, cases) in enumerate(zip(groups, slices))
     ]
+
+
+def _cases_of(state: State, cases: slice) -> State:
+    return State(state.values[:, cases])
+
+
+def _update(controller, name: str, t: float, state: State, command, signals: dict, k: int, n_steps: int):
+    """One controller update: its surfaces as an array (3, n), or the reason it failed as a string."""
+    n_cases = state.n_cases
+    try:
+        surfaces = controller.update(t, state, command)
+        for signal_name, value in controller.signals().items():
+            if signal_name not in signals:
+                signals[signal_name] = np.full((n_steps + 1, n_cases), np.nan)
+            signals[signal_name][k] = value
+    except _Timeout:
+        raise
+    except (Exception, SystemExit) as exc:  # a plug-in's failure stops its cases, not the harness
+        return f"controller '{name}' raised {type(exc).__name__} in update: {exc}"
+    except KeyboardInterrupt as exc:
+        if not containment.CONTAINED:  # Ctrl-C at the terminal: the user's, not the controller's
+            raise
+        return f"controller '{name}' raised {type(exc).__name__} in update"
+    try:
+        return np.array(Surfaces(*surfaces).for_cases(n_cases))
+    except (TypeError, ValueError) as exc:
+        return (f"controller '{name}' returned surfaces that are not three arrays of shape ({n_cases},) "
+                f"({exc})")
 
 
 class _Timeout(Exception):
@@ -283,71 +302,13 @@ class _SensorNoise:
         return State(values)
 
 
-def _envelope(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> dict:
-    schedule = default_schedule()
-    (m_lo, m_hi), (h_lo, h_hi) = schedule.mach_range, schedule.altitude_range_ft
-    mach_out = np.maximum(m_lo - mach, mach - m_hi)
-    alt_out = np.maximum(h_lo - altitude_ft, altitude_ft - h_hi)
-    outside = np.nonzero((mach_out > 0) | (alt_out > 0))[0]
-    return {
-        "left_at_s": float(time_s[outside[0]]) if len(outside) else None,
-        "time_outside_s": float(len(outside) * (time_s[1] - time_s[0])) if len(outside) and len(time_s) > 1 else 0.0,
-        "max_mach_outside": float(max(0.0, mach_out.max())) if len(mach) else 0.0,
-        "max_altitude_outside_ft": float(max(0.0, alt_out.max())) if len(mach) else 0.0,
-    }
-
-
-def _recorded_fields(fields, scenario: Scenario) -> tuple[str, ...]:
+def _recorded_fields(fields, scenarios: Sequence[Scenario]) -> tuple[str, ...]:
     if fields is None:
         return STATE_FIELDS
     needed = {"time_s", "mach", "altitude_ft"}
-    if scenario.tracking is not None:
-        needed |= {scenario.tracking.signal, f"{scenario.tracking.surface}_rad"}
+    for scenario in scenarios:
+        if scenario.tracking is not None:
+            needed |= {scenario.tracking.signal, f"{scenario.tracking.surface}_rad"}
     return tuple(name for name in STATE_FIELDS if name in needed or name in fields)
 
 
-def _case_result(i, record, recorded, commands, signals, last_row, status, stop, backend, controller, scenario,
-                 point, duration_s, seed) -> Result:
-    rows = slice(0, last_row + 1)
-    columns = {name: record[rows, j, i] for j, name in enumerate(recorded)}
-    columns.update({name: commands[name][rows] for name in COMMAND_FIELDS})
-    columns.update({name: values[rows, i] for name, values in signals.items()})
-    data = pd.DataFrame(columns)
-    ref = backend.references[i]
-    metadata = {
-        "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
-        "reference": {
-            "tas_fps": ref.tas_fps, "alpha_rad": ref.alpha_rad, "theta_rad": ref.theta_rad,
-            "u_fps": ref.u_fps, "w_fps": ref.w_fps, "mass_slug": ref.mass_slug, "vc_kts": ref.vc_kts,
-        },
-        "backend": {"name": backend.name, **backend.options()},
-        "controller": {"name": controller.name, "params": dict(controller.params)},
-        "scenario": {"name": scenario.name, "params": dict(scenario.params)},
-        "dt_s": backend.dt_s,
-        "duration_s": duration_s,
-        "seed": seed,
-        "versions": package_versions(),
-    }
-    mach, altitude_ft = data["mach"].to_numpy(), data["altitude_ft"].to_numpy()
-    finite = np.isfinite(mach) & np.isfinite(altitude_ft)
-    envelope = _envelope(mach[finite], altitude_ft[finite], data["time_s"].to_numpy()[finite])
-    return Result(data=data, metadata=metadata, status=status, stop=stop, envelope=envelope,
-                  metrics=result_metrics(data, scenario, duration_s), point=point, reference=ref)
-
-
-def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float,
-                   window_s: tuple[float, float] | None = None) -> dict:
-    """The step metrics of the scenario's tracked response over ``window_s`` (default: the scenario's
-    metric window); all None where nothing is tracked."""
-    window = scenario.metric_window_s(duration_s) if window_s is None else window_s
-    tracking = scenario.tracking
-    if window is None or tracking is None or len(data) < 3:
-        return dict.fromkeys(ALL_METRIC_KEYS)
-    return step_metrics(
-        data["time_s"].to_numpy(),
-        data[tracking.signal].to_numpy(),
-        data[tracking.command].to_numpy(),
-        window,
-        data[f"{tracking.surface}_rad"].to_numpy(),
-        actuator_specs()[tracking.surface].rate_limit_rad_s,
-    )

@@ -30,7 +30,8 @@ from controllers.base import Controller
 from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
 from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, FlightPoint, parse_point
-from harness.runner import CASE_TIME_LIMIT_S, Result, result_metrics, simulate
+from harness.results import Result, result_metrics
+from harness.runner import CASE_TIME_LIMIT_S, simulate
 from harness.scenarios import scenario_by_name
 
 FOUR_POINTS = tuple(THESIS_POINTS)  # thesis Table 7.3

@@ -24,7 +24,7 @@ from harness.assess.campaigns import (
 from harness.flight_points import reference_condition
 from harness.plant.aircraft_data import default_schedule
 from harness.plant.atmosphere import gravity_fps2
-from harness.runner import result_metrics
+from harness.results import result_metrics
 
 # points flown in the terminal flight phase (MIL-F-8785C Category C); all others are Category B
 CATEGORY_C_POINTS = ("approach", "FC1", "FC2")

@@ -21,7 +21,7 @@ import numpy as np
 
 from harness.errors import HarnessError
 from harness.flight_points import THESIS_POINTS, FlightPoint
-from harness.runner import Result
+from harness.results import Result
 
 
 @dataclass(frozen=True)

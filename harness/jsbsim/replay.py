@@ -17,7 +17,8 @@ from harness.state import Surfaces
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
 from harness.jsbsim.properties import SCRIPT_OUTPUTS
-from harness.runner import MAX_DURATION_S, Result
+from harness.results import Result
+from harness.runner import MAX_DURATION_S
 
 
 class ReplayController:

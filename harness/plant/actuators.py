@@ -48,9 +48,18 @@ class TustinFilter:
         self._x = steady @ np.atleast_2d(initial_input)
 
     def step(self, u: np.ndarray) -> np.ndarray:
-        y = (self._c @ self._x)[0] + self._d * u
-        self._x = self._a @ self._x + self._b * u
+        y = _times(self._c, self._x)[0] + self._d * u
+        self._x = _times(self._a, self._x) + self._b * u
         return y
+
+
+def _times(matrix: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """matrix @ x for a small matrix, summed in one fixed order: a case gets the same bits whatever the
+    batch size (BLAS picks its kernel, and its summation order, by the size)."""
+    out = matrix[:, :1] * x[0]
+    for j in range(1, matrix.shape[1]):
+        out = out + matrix[:, j:j + 1] * x[j]
+    return out
 
 
 @dataclass(frozen=True)

@@ -160,9 +160,9 @@ class ScheduleTable:
     def lookup(self, mach, altitude_ft) -> np.ndarray:
         """Bilinear interpolation, clamped at the edges: array of shape (n_quantities, N).
 
-        Written as one matrix product of the table's cells with each case's four bilinear
-        weights, which is the fastest form for large batches; a table node gets weight 1.0
-        exactly, so the nodes are reproduced bit for bit.
+        Each case's four corner values weighted elementwise, always in the same order, so a case gets
+        the same bits whatever batch it is in (a matrix product's summation order depends on the batch
+        size); a table node gets weight 1.0 exactly, so the nodes are reproduced bit for bit.
         """
         mach = np.atleast_1d(np.asarray(mach, dtype=float))
         altitude_ft = np.atleast_1d(np.asarray(altitude_ft, dtype=float))
@@ -170,13 +170,9 @@ class ScheduleTable:
         j, fh = _bracket(self.altitude_ft, altitude_ft)
         n_alt = len(self.altitude_ft)
         cell = i * n_alt + j
-        cases = np.arange(len(cell))
-        weights = np.zeros((len(self.mach) * n_alt, len(cell)))
-        weights[cell, cases] = (1.0 - fm) * (1.0 - fh)
-        weights[cell + n_alt, cases] = fm * (1.0 - fh)
-        weights[cell + 1, cases] = (1.0 - fm) * fh
-        weights[cell + n_alt + 1, cases] = fm * fh
-        return self._cells @ weights
+        cells = self._cells
+        return ((cells[:, cell] * ((1.0 - fm) * (1.0 - fh)) + cells[:, cell + n_alt] * (fm * (1.0 - fh)))
+                + cells[:, cell + 1] * ((1.0 - fm) * fh)) + cells[:, cell + n_alt + 1] * (fm * fh)
 
     @functools.cached_property
     def _cells(self) -> np.ndarray:

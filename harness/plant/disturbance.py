@@ -14,7 +14,7 @@ from harness.plant.aircraft_data import default_schedule
 from harness.plant.atmosphere import gravity_fps2
 from harness.plant.equations import DEFAULT_EQUATIONS, Q, ReferenceArrays, state_rates
 from harness.flight_points import FlightPoint, reference_condition
-from harness.runner import Result
+from harness.results import Result
 from harness.state import STATE_FIELDS, State
 
 _PLANT_STATE = ("u_pert_fps", "v_fps", "w_pert_fps", "p_rad_s", "q_rad_s", "r_rad_s", "phi_rad", "theta_rad",

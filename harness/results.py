@@ -1,0 +1,121 @@
+"""What a run returns: one Result per case (time histories, what produced them, how the run ended, its
+metrics), and how the runner builds it from the batch's record."""
+
+from __future__ import annotations
+
+import functools
+import platform
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Literal, get_args
+
+import numpy as np
+import pandas as pd
+
+from harness.flight_points import FlightPoint, ReferenceCondition
+from harness.metrics import ALL_METRIC_KEYS, step_metrics
+from harness.plant.actuators import actuator_specs
+from harness.plant.aircraft_data import default_schedule
+from harness.scenarios import Scenario
+from harness.state import COMMAND_FIELDS
+
+# how a case ended: ran its duration, left the physical bounds, got a non-finite command, its controller
+# raised or returned the wrong shape, or its controller blew the wall-time limit
+Status = Literal["ok", "diverged", "nonfinite-command", "controller-error", "timeout"]
+STATUSES: tuple[Status, ...] = get_args(Status)
+
+
+@dataclass
+class Result:
+    """One case: its time histories, what produced them, and how the run ended."""
+
+    data: pd.DataFrame
+    metadata: dict
+    status: Status = "ok"
+    stop: dict | None = None  # {"time_s": .., "reason": ..} when the run stopped early
+    envelope: dict = field(default_factory=dict)
+    metrics: dict = field(default_factory=dict)
+    point: FlightPoint | None = None  # where the case flew (also in metadata, for the JSON)
+    reference: ReferenceCondition | None = None  # its trim
+
+    def summary(self) -> dict:
+        return {
+            "status": self.status,
+            "stop": self.stop,
+            "envelope": self.envelope,
+            "metrics": self.metrics,
+            "metadata": self.metadata,
+        }
+
+
+@functools.lru_cache(maxsize=1)
+def package_versions() -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for package in ("b747-harness", "numpy", "scipy", "pandas"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    return versions
+
+
+def envelope_record(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarray) -> dict:
+    schedule = default_schedule()
+    (m_lo, m_hi), (h_lo, h_hi) = schedule.mach_range, schedule.altitude_range_ft
+    mach_out = np.maximum(m_lo - mach, mach - m_hi)
+    alt_out = np.maximum(h_lo - altitude_ft, altitude_ft - h_hi)
+    outside = np.nonzero((mach_out > 0) | (alt_out > 0))[0]
+    return {
+        "left_at_s": float(time_s[outside[0]]) if len(outside) else None,
+        "time_outside_s": float(len(outside) * (time_s[1] - time_s[0])) if len(outside) and len(time_s) > 1 else 0.0,
+        "max_mach_outside": float(max(0.0, mach_out.max())) if len(mach) else 0.0,
+        "max_altitude_outside_ft": float(max(0.0, alt_out.max())) if len(mach) else 0.0,
+    }
+
+
+def case_result(i, local, record, recorded, commands, signals, last_row, status, stop, backend, controller,
+                 scenario, point, duration_s, seed) -> Result:
+    """Case i of the batch, case ``local`` of its group (whose commands and signals these are)."""
+    rows = slice(0, last_row + 1)
+    columns = {name: record[rows, j, i] for j, name in enumerate(recorded)}
+    columns.update({name: commands[name][rows] for name in COMMAND_FIELDS})
+    columns.update({name: values[rows, local] for name, values in signals.items()})
+    data = pd.DataFrame(columns)
+    ref = backend.references[i]
+    metadata = {
+        "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
+        "reference": {
+            "tas_fps": ref.tas_fps, "alpha_rad": ref.alpha_rad, "theta_rad": ref.theta_rad,
+            "u_fps": ref.u_fps, "w_fps": ref.w_fps, "mass_slug": ref.mass_slug, "vc_kts": ref.vc_kts,
+        },
+        "backend": {"name": backend.name, **backend.options()},
+        "controller": {"name": controller.name, "params": dict(controller.params)},
+        "scenario": {"name": scenario.name, "params": dict(scenario.params)},
+        "dt_s": backend.dt_s,
+        "duration_s": duration_s,
+        "seed": seed,
+        "versions": package_versions(),
+    }
+    mach, altitude_ft = data["mach"].to_numpy(), data["altitude_ft"].to_numpy()
+    finite = np.isfinite(mach) & np.isfinite(altitude_ft)
+    envelope = envelope_record(mach[finite], altitude_ft[finite], data["time_s"].to_numpy()[finite])
+    return Result(data=data, metadata=metadata, status=status, stop=stop, envelope=envelope,
+                  metrics=result_metrics(data, scenario, duration_s), point=point, reference=ref)
+
+
+def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float,
+                   window_s: tuple[float, float] | None = None) -> dict:
+    """The step metrics of the scenario's tracked response over ``window_s`` (default: the scenario's
+    metric window); all None where nothing is tracked."""
+    window = scenario.metric_window_s(duration_s) if window_s is None else window_s
+    tracking = scenario.tracking
+    if window is None or tracking is None or len(data) < 3:
+        return dict.fromkeys(ALL_METRIC_KEYS)
+    return step_metrics(
+        data["time_s"].to_numpy(),
+        data[tracking.signal].to_numpy(),
+        data[tracking.command].to_numpy(),
+        window,
+        data[f"{tracking.surface}_rad"].to_numpy(),
+        actuator_specs()[tracking.surface].rate_limit_rad_s,
+    )

@@ -1,0 +1,77 @@
+"""Heterogeneous lockstep batches: many controllers, scenarios and points on one backend batch give each
+case exactly (bit for bit) the numbers of its group run alone."""
+
+import numpy as np
+import pytest
+
+from controllers import make_controller
+from controllers.base import Controller
+from harness.errors import HarnessError
+from harness.flight_points import parse_point
+from harness.plant.native import NativeBackend
+from harness.runner import Group, simulate, simulate_groups
+from harness.scenarios import scenario_by_name
+
+GROUPS = [  # (controller, params, scenario, points)
+    ("do-smc-p", {}, "q-step", ("climb", "approach")),
+    ("ndi-lateral-p", {}, "p-step", ("cruise",)),
+    ("adaptive-ndi", {"gamma": 10.0, "design_point": "0.8/40000"}, "q-step", ("0.75/40000",)),
+    ("ndi-pi", {"design_point": "cruise-ch8"}, "q-step", ("cruise-ch8", "descent")),
+    ("none", {}, "elevator-doublet", ("FC8",)),
+]
+
+
+def _groups():
+    return [Group(make_controller(name, params), scenario_by_name(scenario), [parse_point(p) for p in points])
+            for name, params, scenario, points in GROUPS]
+
+
+def _assert_identical(batched, alone):
+    assert list(batched.data.columns) == list(alone.data.columns)
+    assert np.array_equal(batched.data.to_numpy(), alone.data.to_numpy(), equal_nan=True)
+    assert (batched.status, batched.stop, batched.metrics, batched.envelope) == \
+        (alone.status, alone.stop, alone.metrics, alone.envelope)
+    assert batched.metadata["controller"] == alone.metadata["controller"]
+    assert batched.metadata["scenario"] == alone.metadata["scenario"]
+
+
+def test_a_mixed_batch_equals_its_groups_run_one_by_one():
+    batched = simulate_groups(NativeBackend(), _groups(), duration_s=12.0)
+    assert [len(results) for results in batched] == [len(points) for *_, points in GROUPS]
+    for group, results in zip(_groups(), batched):
+        alone = simulate(NativeBackend(), group.controller, group.scenario, group.points, duration_s=12.0)
+        for from_batch, from_alone in zip(results, alone):
+            _assert_identical(from_batch, from_alone)
+    # every case alone too (the plant's batch against a single case)
+    group = _groups()[0]
+    for point, from_batch in zip(group.points, batched[0]):
+        single = simulate(NativeBackend(), make_controller("do-smc-p"), group.scenario, [point], duration_s=12.0)[0]
+        _assert_identical(from_batch, single)
+
+
+class _Raises(Controller):
+    name = "raises-at-2s"
+
+    def update(self, t_s, state, command):
+        if t_s >= 2.0:
+            raise RuntimeError("broken on purpose")
+        return np.zeros(state.n_cases), np.zeros(state.n_cases), np.zeros(state.n_cases)
+
+
+def test_a_failing_controller_stops_only_its_own_group():
+    groups = [Group(_Raises(), scenario_by_name("q-step"), [parse_point("cruise")] * 2), *_groups()[:2]]
+    batched = simulate_groups(NativeBackend(), groups, duration_s=6.0)
+    assert [r.status for r in batched[0]] == ["controller-error"] * 2
+    assert batched[0][0].stop["time_s"] == pytest.approx(2.0)
+    assert "broken on purpose" in batched[0][0].stop["reason"]
+    for group, results in zip(groups[1:], batched[1:]):
+        alone = simulate(NativeBackend(), group.controller, group.scenario, group.points, duration_s=6.0)
+        for from_batch, from_alone in zip(results, alone):
+            assert from_batch.status == "ok"
+            _assert_identical(from_batch, from_alone)
+
+
+def test_groups_of_different_durations_need_one_duration():
+    groups = [Group(make_controller("smc-sat"), scenario_by_name(s), [parse_point("cruise")]) for s in ("q-step", "q-pulse")]
+    with pytest.raises(HarnessError, match="a batch needs one duration_s"):
+        simulate_groups(NativeBackend(), groups)
