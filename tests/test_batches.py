@@ -75,3 +75,29 @@ def test_groups_of_different_durations_need_one_duration():
     groups = [Group(make_controller("smc-sat"), scenario_by_name(s), [parse_point("cruise")]) for s in ("q-step", "q-pulse")]
     with pytest.raises(HarnessError, match="a batch needs one duration_s"):
         simulate_groups(NativeBackend(), groups)
+
+
+CAMPAIGNS_CHECKED = ("smc-p-term", "do-smc-p-term", "ndi-lateral", "adaptive-mach", "do-disturbance")
+
+
+@pytest.mark.slow
+def test_the_assessment_in_batches_grades_as_series_run_one_by_one():
+    from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns, run_series
+    from harness.assess.grading import grade
+    from harness.backend import make_backend
+
+    def backend(turbulent, seed):
+        return make_backend("native", turbulence="moderate" if turbulent else None, seed=seed)
+
+    batched = run_campaigns(CAMPAIGNS_CHECKED, backend)
+    alone = CampaignRuns()
+    for name in CAMPAIGNS_CHECKED:
+        for series in CAMPAIGNS[name].series:
+            alone.results.setdefault(series.key(), run_series(series, backend, 0))
+    assert batched.results.keys() == alone.results.keys()
+    for key, results in alone.results.items():
+        for from_batch, from_alone in zip(batched.results[key], results):
+            _assert_identical(from_batch, from_alone)
+    graded_batched, graded_alone = grade(CAMPAIGNS_CHECKED, batched), grade(CAMPAIGNS_CHECKED, alone)
+    assert graded_batched.equals(graded_alone)
+    assert len(graded_batched) == sum(len(s.points) for n in CAMPAIGNS_CHECKED for s in CAMPAIGNS[n].series)

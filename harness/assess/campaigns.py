@@ -31,7 +31,7 @@ from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
 from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, FlightPoint, parse_point
 from harness.results import Result, result_metrics
-from harness.runner import CASE_TIME_LIMIT_S, simulate
+from harness.runner import CASE_TIME_LIMIT_S, Group, simulate, simulate_groups
 from harness.scenarios import scenario_by_name
 
 FOUR_POINTS = tuple(THESIS_POINTS)  # thesis Table 7.3
@@ -222,17 +222,55 @@ def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result
     return results
 
 
+def _batches(series_list, make_backend: Callable) -> list[list[Series]]:
+    """The series in lockstep batches: every thesis series without turbulence that lasts as long as another
+    shares its batch (up to the backend's batch limit); a turbulent series keeps its own (its gusts are
+    seeded by its cases' places in the batch) and an outside controller its own (it runs contained)."""
+    from controllers import BUILTIN_CONTROLLERS
+
+    limit = make_backend(False, 0).max_batch
+    shared: dict[float, list[list[Series]]] = {}
+    alone = []
+    for series in series_list:
+        if series.turbulence or series.controller not in BUILTIN_CONTROLLERS:
+            alone.append([series])
+            continue
+        batches = shared.setdefault(scenario_by_name(series.scenario).duration_s, [[]])
+        if limit is not None and sum(len(s.points) for s in batches[-1]) + len(series.points) > limit:
+            batches.append([])
+        batches[-1].append(series)
+    return [batch for batches in shared.values() for batch in batches if batch] + alone
+
+
+def _run_batch(batch: list[Series], make_backend: Callable, seed: int) -> list[list[Result]]:
+    if len(batch) == 1:
+        return [run_series(batch[0], make_backend, seed)]
+    groups = [Group(make_controller(s.controller, dict(s.params)), scenario_by_name(s.scenario), points_of(s.points))
+              for s in batch]
+    n_cases = sum(len(g.points) for g in groups)
+    results = simulate_groups(make_backend(False, seed), groups, time_limit_s=CASE_TIME_LIMIT_S * n_cases)
+    for group, series_results in zip(groups, results):
+        for result in series_results:
+            add_true_disturbance(result, group.controller)
+    return results
+
+
 def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callable | None = None) -> CampaignRuns:
-    """Run every distinct series of the named campaigns; ``progress(done, total, label)`` after each."""
+    """Run every distinct series of the named campaigns, in lockstep batches (``_batches``), each case's
+    numbers those of its series run alone; ``progress(done, total, label)`` after each batch."""
     unique: dict[tuple, Series] = {}
     for name in names:
         for series in CAMPAIGNS[name].series:
             unique.setdefault(series.key(), series)
     runs = CampaignRuns()
-    for done, (key, series) in enumerate(unique.items(), start=1):
-        runs.results[key] = run_series(series, make_backend, seed)
+    done = 0
+    for batch in _batches(unique.values(), make_backend):
+        for series, results in zip(batch, _run_batch(batch, make_backend, seed)):
+            runs.results[series.key()] = results
+        done += len(batch)
         if progress is not None:
-            progress(done, len(unique), f"{series.controller} {series.scenario}")
+            label = f"{batch[0].controller} {batch[0].scenario}" if len(batch) == 1 else f"{len(batch)} series in one batch"
+            progress(done, len(unique), label)
     return runs
 
 
