@@ -77,7 +77,7 @@ def test_groups_of_different_durations_need_one_duration():
         simulate_groups(NativeBackend(), groups)
 
 
-CAMPAIGNS_CHECKED = ("smc-p-term", "do-smc-p-term", "ndi-lateral", "adaptive-mach", "do-disturbance")
+CAMPAIGNS_CHECKED = ("smc-p-term", "do-smc-p-term", "ndi-lateral", "adaptive-mach", "do-disturbance", "civil-turbulence")
 
 
 @pytest.mark.slow
@@ -86,8 +86,8 @@ def test_the_assessment_in_batches_grades_as_series_run_one_by_one():
     from harness.assess.grading import grade
     from harness.backend import make_backend
 
-    def backend(turbulent, seed):
-        return make_backend("native", turbulence="moderate" if turbulent else None, seed=seed)
+    def backend(turbulent, seed, case_seeds=None):
+        return make_backend("native", turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds)
 
     batched = run_campaigns(CAMPAIGNS_CHECKED, backend)
     alone = CampaignRuns()

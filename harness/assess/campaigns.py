@@ -223,20 +223,21 @@ def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result
 
 
 def _batches(series_list, make_backend: Callable) -> list[list[Series]]:
-    """The series in lockstep batches: every thesis series without turbulence that lasts as long as another
-    shares its batch (up to the backend's batch limit); a turbulent series keeps its own (its gusts are
-    seeded by its cases' places in the batch) and an outside controller its own (it runs contained)."""
+    """The series in lockstep batches: thesis series of one duration share a batch (up to the backend's
+    batch limit), turbulent ones a batch of their own; an outside controller keeps its own batch (it runs
+    contained). On JSBSim a turbulent series keeps its own batch too: its gusts are seeded by its cases'
+    places in the batch, where the native plant takes each case's (seed, place in its series)."""
     from controllers import BUILTIN_CONTROLLERS
 
-    limit = make_backend(False, 0).max_batch
-    shared: dict[float, list[list[Series]]] = {}
+    backend = make_backend(False, 0)
+    shared: dict[tuple, list[list[Series]]] = {}
     alone = []
     for series in series_list:
-        if series.turbulence or series.controller not in BUILTIN_CONTROLLERS:
+        if series.controller not in BUILTIN_CONTROLLERS or (series.turbulence and backend.name != "native"):
             alone.append([series])
             continue
-        batches = shared.setdefault(scenario_by_name(series.scenario).duration_s, [[]])
-        if limit is not None and sum(len(s.points) for s in batches[-1]) + len(series.points) > limit:
+        batches = shared.setdefault((series.turbulence, scenario_by_name(series.scenario).duration_s), [[]])
+        if backend.max_batch is not None and sum(len(s.points) for s in batches[-1]) + len(series.points) > backend.max_batch:
             batches.append([])
         batches[-1].append(series)
     return [batch for batches in shared.values() for batch in batches if batch] + alone
@@ -248,7 +249,12 @@ def _run_batch(batch: list[Series], make_backend: Callable, seed: int) -> list[l
     groups = [Group(make_controller(s.controller, dict(s.params)), scenario_by_name(s.scenario), points_of(s.points))
               for s in batch]
     n_cases = sum(len(g.points) for g in groups)
-    results = simulate_groups(make_backend(False, seed), groups, time_limit_s=CASE_TIME_LIMIT_S * n_cases)
+    if batch[0].turbulence:  # each case's gusts as in its series alone: seeded by (seed, its place in the series)
+        backend = make_backend(True, seed, case_seeds=[(seed, i) for s in batch for i in range(len(s.points))])
+    else:
+        backend = make_backend(False, seed)
+    results = simulate_groups(backend, groups, seed=seed if batch[0].turbulence else None,
+                              time_limit_s=CASE_TIME_LIMIT_S * n_cases)
     for group, series_results in zip(groups, results):
         for result in series_results:
             add_true_disturbance(result, group.controller)

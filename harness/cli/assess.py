@@ -23,9 +23,9 @@ def cmd_assess(args) -> int:
 
     make_backend(args.backend, dt_s=args.dt_s)  # refuse a bad backend or step now, in one sentence
 
-    def native(turbulent: bool, seed: int):
+    def native(turbulent: bool, seed: int, case_seeds=None):
         return make_backend("native", dt_s=args.dt_s, equations=args.equations,
-                            turbulence="moderate" if turbulent else None, seed=seed)
+                            turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds)
 
     def jsbsim(turbulent: bool, seed: int):
         return make_backend("jsbsim", dt_s=args.dt_s, turbulence="moderate" if turbulent else None, seed=seed)

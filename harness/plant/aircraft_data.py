@@ -109,8 +109,18 @@ def read_table(path: Path, required: tuple[str, ...], blank_means_zero: tuple[st
 
 
 def load_conditions(directory: Path | None = None) -> pd.DataFrame:
-    """The ten CR-2144 conditions, one row each (index FC1..FC10), in the units the plant uses."""
-    directory = aircraft_dir() if directory is None else directory
+    """The ten CR-2144 conditions, one row each (index FC1..FC10), in the units the plant uses (read once
+    per version of the files: a changed file is read again)."""
+    directory = Path(aircraft_dir() if directory is None else directory)
+    try:
+        versions = tuple((directory / name).stat().st_mtime_ns for name in ("flight_conditions.csv", "derivatives.csv"))
+    except OSError:
+        versions = None  # reading reports the missing file in one sentence
+    return _conditions(directory, versions).copy()
+
+
+@functools.lru_cache(maxsize=8)
+def _conditions(directory: Path, versions) -> pd.DataFrame:
     conditions = read_table(directory / "flight_conditions.csv", _CONDITION_COLUMNS)
     derivatives = read_table(directory / "derivatives.csv", _DERIVATIVE_COLUMNS, _BLANK_MEANS_ZERO)
     if list(conditions.index) != list(derivatives.index):

@@ -61,18 +61,22 @@ class _DiscreteFilter:
         return float(y[0])
 
 
+def _seed(value) -> int | list[int]:
+    return int(value) if np.ndim(value) == 0 else [int(x) for x in value]
+
+
 class DrydenTurbulence:
     """Gust velocities (u, v, w, ft/s, body axes taken as the Dryden axes) for N cases."""
 
     def __init__(self, severity: str = "moderate", seed: int = 0, case_seeds=None):
-        """``case_seeds`` (one per case) replace the (seed, case index) seeding, so that a case of a
-        sweep draws the same gusts whatever batch it runs in."""
+        """``case_seeds`` (one per case: an int, or a sequence of ints as numpy's generators take) replace
+        the (seed, case index) seeding, so that a case draws the same gusts whatever batch it runs in."""
         if severity not in SEVERITIES:
             raise HarnessError(f"Turbulence severity '{severity}' is not available; accepted: {', '.join(SEVERITIES)} "
                                "(the only intensity table with a source here).")
         self.severity = severity
         self.seed = int(seed)
-        self.case_seeds = None if case_seeds is None else [int(x) for x in case_seeds]
+        self.case_seeds = None if case_seeds is None else [_seed(x) for x in case_seeds]
 
     def reset(self, altitudes_ft, tas_fps, dt_s: float) -> None:
         self.dt_s = dt_s
