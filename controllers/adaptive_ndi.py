@@ -62,7 +62,7 @@ class AdaptiveNDI(Controller):
     equations = "(9.22)-(9.30)"
     parameters = {
         "design_point": DESIGN_POINT,
-        "fit": Parameter("thesis", "derivatives linear in Mach: thesis (9.23) or ours (same region)"),
+        "fit": Parameter("thesis", "derivatives linear in Mach: thesis (9.23) or ours (same region)", per_case=False),
         "gamma": Parameter(100.0, "update gain of the gradient law (9.29); thesis 1, 10, 50, 100", positive=True),
         "alpha": Parameter(3.0, "desired dynamics gain alpha, 1/s (9.26), (9.30)", positive=True),
         "initial_mach": Parameter("design", "initial Mach estimate: 'design' (the design point's) or a number"),
@@ -75,20 +75,27 @@ class AdaptiveNDI(Controller):
                                f"{', '.join(FITS)}.")
         self.model = design_model(self.params["design_point"])
         self.fit = FITS[self.params["fit"]]()
-        text = self.params["initial_mach"]
+        texts, n = self.params["initial_mach"], self.n_values or 1
+        machs = np.broadcast_to(self.model.mach, (n,))
+        texts = texts if isinstance(texts, tuple) else (texts,) * n
+        initial = [self._initial_mach(text, mach) for text, mach in zip(texts, machs)]
+        self.initial_mach = np.array(initial) if self.n_values else initial[0]
+
+    def _initial_mach(self, text: str, design_mach: float) -> float:
         try:
-            self.initial_mach = self.model.point.mach if text == "design" else float(text)
+            mach = float(design_mach) if text == "design" else float(text)
         except ValueError:
             raise HarnessError(f"Parameter initial_mach={text!r} of controller '{self.name}' is neither "
                                "'design' nor a number.") from None
         low, high = ESTIMATE_RANGE
-        if not low <= self.initial_mach <= high:
-            raise HarnessError(f"Parameter initial_mach={self.initial_mach:g} of controller '{self.name}' is "
+        if not low <= mach <= high:
+            raise HarnessError(f"Parameter initial_mach={mach:g} of controller '{self.name}' is "
                                f"outside the estimate's range {low:g} to {high:g}.")
+        return mach
 
     def reset(self, state: State, dt_s: float) -> None:
         self.dt_s = dt_s
-        self.mach_estimate = np.full(state.n_cases, self.initial_mach)
+        self.mach_estimate = np.broadcast_to(self.initial_mach, state.n_cases).astype(float)
 
     def _terms(self, state: State, which: int) -> np.ndarray:
         """sum over u, w-dot, w, q of the fit's slope (0) or intercept (1) times the state."""

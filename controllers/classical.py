@@ -37,7 +37,7 @@ CSTAR_GAIN = 0.19  # section 3.1.4, root locus
 CROSSOVER_VELOCITY_FPS = 400.0
 PILOT_STATION_FT = 86.0
 ACTUATOR_ZETA, ACTUATOR_OMEGA_RAD_S = 0.7, 21.0  # the chapter-3 actuator
-DESIGN_POINT_CH3 = Parameter("FC8", "design point of the linear model (thesis chapter 3: FC8)")
+DESIGN_POINT_CH3 = Parameter("FC8", "design point of the linear model (thesis chapter 3: FC8)", per_case=False)
 
 
 def _pair(values) -> dict[str, float]:

@@ -24,12 +24,25 @@ def design_point(text: str) -> FlightPoint:
 
 
 class DesignModel:
-    """Derivatives, trim and inertia-coupling constants at one design point (plain floats)."""
+    """Derivatives, trim and inertia-coupling constants at one design point (plain floats), or at one
+    design point per case (arrays of shape (N,), each case's numbers exactly those of its point alone)."""
 
-    def __init__(self, point: FlightPoint):
+    def __init__(self, point: FlightPoint | tuple[FlightPoint, ...]):
         self.point = point
-        self.reference = reference_condition(point)
-        self.d = default_schedule().lookup_named(point.mach, point.altitude_ft)
+        points = point if isinstance(point, tuple) else (point,)
+        references = [reference_condition(p) for p in points]
+        schedule = default_schedule()
+        values = schedule.lookup([p.mach for p in points], [p.altitude_ft for p in points])
+
+        def per_case(numbers):
+            return np.array(numbers) if isinstance(point, tuple) else numbers[0]
+
+        self.d = {name: per_case([float(x) for x in row]) for name, row in zip(schedule.quantities, values)}
+        self.u0_fps = per_case([r.u_fps for r in references])
+        self.theta0_rad = per_case([r.theta_rad for r in references])
+        self.mach = per_case([p.mach for p in points])
+        self.g_sin_theta0_fps2 = per_case([float(gravity_fps2(p.altitude_ft)) * math.sin(r.theta_rad)
+                                           for p, r in zip(points, references)])
         ix, iy, iz, ixz = (self.d[k] for k in ("Ix_slugft2", "Iy_slugft2", "Iz_slugft2", "Ixz_slugft2"))
         gamma = ix * iz - ixz**2
         # thesis (6.21)-(6.22): the inertia-coupling terms of q-dot, p-dot and r-dot
@@ -53,7 +66,7 @@ class DesignModel:
     def a44(self) -> float:
         """q-dot per q of the reduced model: Mq + Mwdot (Zq + U0) / (1 - Zwdot)."""
         d = self.d
-        return d["Mq"] + d["Mwdot"] * (d["Zq"] + self.reference.u_fps) / (1.0 - d["Zwdot"])
+        return d["Mq"] + d["Mwdot"] * (d["Zq"] + self.u0_fps) / (1.0 - d["Zwdot"])
 
     @property
     def g_q_reduced(self) -> float:
@@ -65,9 +78,8 @@ class DesignModel:
         """f*(x1) of (9.31): the u, w and theta terms of the reduced q-dot equation."""
         d = self.d
         k = d["Mwdot"] / (1.0 - d["Zwdot"])
-        g_sin = float(gravity_fps2(self.point.altitude_ft)) * math.sin(self.reference.theta_rad)
         return ((d["Mu"] + k * d["Zu"]) * state.u_pert_fps + (d["Mw"] + k * d["Zw"]) * state.w_pert_fps
-                - k * g_sin * state.theta_pert_rad)
+                - k * self.g_sin_theta0_fps2 * state.theta_pert_rad)
 
     # -- lateral, thesis (7.4): [p-dot, r-dot] = f + G [da, dr] ---------------------------------------
     def f_pr(self, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -79,10 +91,14 @@ class DesignModel:
 
     @property
     def g_lateral(self) -> np.ndarray:
+        """G of (7.4): (2, 2), or (2, 2, N) with one design point per case."""
         d = self.d
         return np.array([[d["Lda_p"], d["Ldr_p"]], [d["Nda_p"], d["Ndr_p"]]])
 
 
 @lru_cache(maxsize=64)
-def design_model(text: str) -> DesignModel:
+def design_model(text: str | tuple[str, ...]) -> DesignModel:
+    """The design model at a point given as text, or at one point per case (a tuple of texts)."""
+    if isinstance(text, tuple):
+        return DesignModel(tuple(design_point(t) for t in text))
     return DesignModel(design_point(text))

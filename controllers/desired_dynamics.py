@@ -31,7 +31,7 @@ class DesiredDynamics:
         self.memory = np.zeros(n_cases)  # integral of e (PI) or the RQ filter's output
         if self.kind == "rq":
             b = self.gains["b"]
-            self._decay = math.exp(-b * dt_s)
+            self._decay = np.exp(-b * dt_s) if np.ndim(b) else math.exp(-b * dt_s)
             self._gain = (1.0 - self._decay) / b * self.gains["K_RQ"]
 
     def __call__(self, y_cmd, y_cmd_dot, y) -> np.ndarray:

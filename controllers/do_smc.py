@@ -31,9 +31,12 @@ def observer_modes(a44: float, k1: float, k2: float) -> dict[str, float]:
     return {"omega_rad_s": math.sqrt(k2), "zeta": (k1 - a44) / (2.0 * math.sqrt(k2))}
 
 
-def check_observer_gains(a44: float, k1: float, k2: float) -> None:
-    """Refuse gains that violate (9.35)."""
-    if not (k1 > a44 and (a44 - k1) ** 2 - 4.0 * k2 < 0.0):
+def check_observer_gains(a44, k1, k2) -> None:
+    """Refuse gains that violate (9.35) (numbers, or one per case: the first case that violates it)."""
+    a44, k1, k2 = np.broadcast_arrays(np.asarray(a44, float), np.asarray(k1, float), np.asarray(k2, float))
+    bad = ~((k1 > a44) & ((a44 - k1) ** 2 - 4.0 * k2 < 0.0))
+    if bad.any():
+        a44, k1, k2 = (float(np.ravel(x)[np.argmax(np.ravel(bad))]) for x in (a44, k1, k2))
         raise HarnessError(
             f"Observer gains K1={k1:g}, K2={k2:g} violate (9.35) at the design point (a44 = {a44:.4g}): "
             f"K1 must exceed a44 and (a44 - K1)^2 - 4 K2 must be negative."

@@ -19,9 +19,11 @@ from harness.state import Command, State
 
 DESIGN_POINT = Parameter("cruise", "design point: a point name or MACH/ALTITUDE_FT (thesis section 7.6: cruise)")
 REFERENCE_PARAMETERS = {
-    "reference_model": Parameter(0.0, "1 to filter the command with the reference model (7.24), 0 not to"),
-    "ref_omega_rad_s": Parameter(8.0, "reference model natural frequency, rad/s (7.24)", positive=True),
-    "ref_zeta": Parameter(1.0, "reference model damping ratio (7.24)", positive=True),
+    "reference_model": Parameter(0.0, "1 to filter the command with the reference model (7.24), 0 not to",
+                                 per_case=False),
+    "ref_omega_rad_s": Parameter(8.0, "reference model natural frequency, rad/s (7.24)", positive=True,
+                                 per_case=False),
+    "ref_zeta": Parameter(1.0, "reference model damping ratio (7.24)", positive=True, per_case=False),
 }
 # gains of each kind of desired dynamics, and their thesis values: (7.18)-(7.21) for q,
 # Table 7.4 for p and Table 7.5 for r
@@ -97,7 +99,8 @@ class LateralNDI(Controller):
     def __init__(self, **params):
         super().__init__(**params)
         self.model = design_model(self.params["design_point"])
-        self.g_inverse = np.linalg.inv(self.model.g_lateral)
+        g = self.model.g_lateral  # (2, 2), or (2, 2, N): one inverse per case
+        self.g_inverse = np.linalg.inv(g) if g.ndim == 2 else np.moveaxis(np.linalg.inv(np.moveaxis(g, -1, 0)), 0, -1)
         self.channels = {}
         for channel in ("p", "r"):
             gains = {name: self.params[f"{name}_{channel}"] for name in _GAIN_NAMES[self.kind]}
@@ -117,7 +120,8 @@ class LateralNDI(Controller):
             y_cmd, y_cmd_dot = shaping(cmd, n)
             v.append(desired(y_cmd, y_cmd_dot, measured))
         f_p, f_r = self.model.f_pr(state)
-        aileron, rudder = self.g_inverse @ np.vstack([v[0] - f_p, v[1] - f_r])  # thesis (7.4)
+        g_inv, v_p, v_r = self.g_inverse, v[0] - f_p, v[1] - f_r
+        aileron, rudder = g_inv[0, 0] * v_p + g_inv[0, 1] * v_r, g_inv[1, 0] * v_p + g_inv[1, 1] * v_r  # thesis (7.4)
         return Surfaces(np.zeros(n), aileron, rudder)
 
 

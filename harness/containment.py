@@ -74,10 +74,11 @@ class Outcome:
 class Child:
     """One function running in a forked child process."""
 
-    def __init__(self, function, args: tuple = (), time_limit_s: float | None = None):
+    def __init__(self, function, args: tuple = (), time_limit_s: float | None = None, daemon: bool = True):
+        """``daemon=False`` lets the child contain children of its own (it still dies with its parent)."""
         context = multiprocessing.get_context("fork")
         self._receive, send = context.Pipe(duplex=False)
-        self.process = context.Process(target=_child_main, args=(send, os.getpid(), function, args), daemon=True)
+        self.process = context.Process(target=_child_main, args=(send, os.getpid(), function, args), daemon=daemon)
         self.process.start()
         send.close()
         self.deadline = None if time_limit_s is None else time.monotonic() + time_limit_s

@@ -73,6 +73,17 @@ def envelope_record(mach: np.ndarray, altitude_ft: np.ndarray, time_s: np.ndarra
     }
 
 
+def per_case(value) -> bool:
+    """Whether a controller parameter holds one value per case (harness.state.ControllerLike)."""
+    return isinstance(value, (tuple, list, np.ndarray))
+
+
+def case_params(params, local: int) -> dict:
+    """A controller's parameters as case ``local`` of its group sees them: per-case values taken apart."""
+    return {name: (value[local].item() if isinstance(value, np.ndarray) else value[local]) if per_case(value) else value
+            for name, value in params.items()}
+
+
 def case_result(i, local, record, recorded, commands, signals, last_row, status, stop, backend, controller,
                  scenario, point, duration_s, seed) -> Result:
     """Case i of the batch, case ``local`` of its group (whose commands and signals these are)."""
@@ -89,7 +100,7 @@ def case_result(i, local, record, recorded, commands, signals, last_row, status,
             "u_fps": ref.u_fps, "w_fps": ref.w_fps, "mass_slug": ref.mass_slug, "vc_kts": ref.vc_kts,
         },
         "backend": {"name": backend.name, **backend.options()},
-        "controller": {"name": controller.name, "params": dict(controller.params)},
+        "controller": {"name": controller.name, "params": case_params(controller.params, local)},
         "scenario": {"name": scenario.name, "params": dict(scenario.params)},
         "dt_s": backend.dt_s,
         "duration_s": duration_s,

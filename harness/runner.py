@@ -22,7 +22,7 @@ from harness import containment
 from harness.backend import Backend
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
-from harness.results import Result, case_result
+from harness.results import Result, case_result, per_case
 from harness.scenarios import Scenario
 from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, ControllerLike, State, Surfaces, sample_time_s
 from harness.units import RAD_PER_DEG
@@ -140,17 +140,19 @@ def simulate_groups(
     """Many controllers, scenarios and points in one lockstep batch on one backend: one list of Results per
     group, each case's numbers exactly those of its group run alone (``simulate``, whose options these
     are; case i of the batch is case i of the concatenated points). A controller's failure stops its own
-    group's cases; a timeout stops every live case. The scenarios must share a duration unless
-    ``duration_s`` is given."""
+    group's cases; a timeout stops every live case. Without ``duration_s`` each group runs its scenario's
+    duration: the batch runs to the longest, and a group's cases end (as ``ok``) at their own."""
     if not groups:
         return []
-    if duration_s is None:
-        durations = {g.scenario.duration_s for g in groups}
-        if len(durations) > 1:
-            raise HarnessError(f"The groups' scenarios last {sorted(durations)} s; a batch needs one duration_s.")
-        (duration_s,) = durations
-    duration_s = float(duration_s)
-    check_duration(duration_s)
+    durations = [float(g.scenario.duration_s if duration_s is None else duration_s) for g in groups]
+    for duration in set(durations):
+        check_duration(duration)
+    duration_s = max(durations)
+    for g in groups:
+        for name, value in g.controller.params.items():
+            if per_case(value) and len(value) != len(g.points):
+                raise HarnessError(f"Parameter {name} of controller '{g.controller.name}' has {len(value)} values for "
+                                   f"{len(g.points)} cases; a per-case parameter needs one value per case.")
     points = [point for g in groups for point in g.points]
     state = backend.reset(points)
     dt = backend.dt_s
@@ -161,11 +163,19 @@ def simulate_groups(
     for g, cases in zip(groups, slices):
         g.controller.reset(state if whole else _cases_of(state, cases), dt)
     n_steps = int(round(duration_s / dt))
+    ends = {}  # step -> the cases whose group's duration ends there
+    for cases, duration in zip(slices, durations):
+        ends.setdefault(int(round(duration / dt)), []).append(cases)
     recorded = _recorded_fields(fields, [g.scenario for g in groups])
     check_work(n_steps, len(recorded), n_cases)
     rows = np.array([STATE_INDEX[name] for name in recorded])
     record = np.full((n_steps + 1, len(recorded), n_cases), np.nan)
-    commands = [{name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS} for _ in groups]
+    # each distinct scenario's command once per step, recorded once
+    scenario_keys = [(g.scenario.name, tuple(sorted(g.scenario.params.items()))) for g in groups]
+    distinct = {key: g.scenario for key, g in zip(scenario_keys, groups)}
+    scenario_of_group = [list(distinct).index(key) for key in scenario_keys]
+    scenarios = list(distinct.values())
+    commands = [{name: np.zeros(n_steps + 1) for name in COMMAND_FIELDS} for _ in scenarios]
     signals: list[dict[str, np.ndarray]] = [{} for _ in groups]  # each controller's own signals
     alive = np.ones(n_cases, dtype=bool)
     last_row = np.full(n_cases, n_steps)
@@ -192,24 +202,26 @@ def simulate_groups(
                     stop(case, k, "diverged", reason)
                 record[k] = state.values[rows]
                 t = sample_time_s(k, dt)
-                group_commands = [g.scenario.command(t) for g in groups]
-                for command, recorded_commands in zip(group_commands, commands):
+                scenario_commands = [scenario.command(t) for scenario in scenarios]
+                for command, recorded_commands in zip(scenario_commands, commands):
                     for field_name in COMMAND_FIELDS:
                         recorded_commands[field_name][k] = getattr(command, field_name)
+                for cases in ends.get(k, []):  # ran its duration: ends as ok, its data up to here
+                    last_row[cases] = np.where(alive[cases], k, last_row[cases])
+                    alive[cases] = False
                 if k == n_steps or not alive.any():
                     break
                 seen = noise.seen(state) if noise else state
                 demanded = np.zeros((3, n_cases))
-                for g, cases, command, name, group_signals in zip(groups, slices, group_commands, names, signals):
+                for g, cases, u, name, group_signals in zip(groups, slices, scenario_of_group, names, signals):
                     if not alive[cases].any():
                         continue
-                    surfaces = _update(g.controller, name, t, seen if whole else _cases_of(seen, cases), command,
-                                       group_signals, k, n_steps)
-                    if isinstance(surfaces, str):
-                        stop_all(k, "controller-error", surfaces, cases)
+                    failure = _update(g.controller, name, t, seen if whole else _cases_of(seen, cases),
+                                      scenario_commands[u], group_signals, k, n_steps, demanded[:, cases])
+                    if failure is not None:
+                        stop_all(k, "controller-error", failure, cases)
                         continue
-                    demanded[:, cases] = surfaces
-                    finite = np.isfinite(surfaces).all(axis=0)
+                    finite = np.isfinite(demanded[:, cases]).all(axis=0)
                     for case in np.nonzero(alive[cases] & ~finite)[0] + cases.start:
                         stop(int(case), k, "nonfinite-command", f"controller '{name}' returned a non-finite surface command")
                 if not alive.any():
@@ -224,8 +236,8 @@ def simulate_groups(
                                f"limit of {time_limit_s:g} s")
 
     return [
-        [case_result(i, i - cases.start, record, recorded, commands[j], signals[j], last_row[i], statuses[i],
-                      stops[i], backend, g.controller, g.scenario, points[i], duration_s, seed)
+        [case_result(i, i - cases.start, record, recorded, commands[scenario_of_group[j]], signals[j], last_row[i],
+                     statuses[i], stops[i], backend, g.controller, g.scenario, points[i], durations[j], seed)
          for i in range(cases.start, cases.stop)]
         for j, (g, cases) in enumerate(zip(groups, slices))
     ]
@@ -235,8 +247,9 @@ def _cases_of(state: State, cases: slice) -> State:
     return State(state.values[:, cases])
 
 
-def _update(controller, name: str, t: float, state: State, command, signals: dict, k: int, n_steps: int):
-    """One controller update: its surfaces as an array (3, n), or the reason it failed as a string."""
+def _update(controller, name: str, t: float, state: State, command, signals: dict, k: int, n_steps: int,
+            surfaces_out: np.ndarray) -> str | None:
+    """One controller update, its surfaces written into ``surfaces_out`` (3, n); the reason it failed, if it did."""
     n_cases = state.n_cases
     try:
         surfaces = controller.update(t, state, command)
@@ -253,7 +266,8 @@ def _update(controller, name: str, t: float, state: State, command, signals: dic
             raise
         return f"controller '{name}' raised {type(exc).__name__} in update"
     try:
-        return np.array(Surfaces(*surfaces).for_cases(n_cases))
+        surfaces_out[:] = Surfaces(*surfaces).for_cases(n_cases)
+        return None
     except (TypeError, ValueError) as exc:
         return (f"controller '{name}' returned surfaces that are not three arrays of shape ({n_cases},) "
                 f"({exc})")

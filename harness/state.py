@@ -151,7 +151,8 @@ class Surfaces(NamedTuple):
 class ControllerLike(Protocol):
     """What the runner needs of a controller (controllers.base.Controller is one; any object with these
     serves): a name, its parameters, ``reset`` once with the initial state, ``update`` every step, and
-    the internal ``signals`` worth recording."""
+    the internal ``signals`` worth recording. A parameter given as a sequence or array holds one value
+    per case of the controller's group."""
 
     name: str
     params: dict

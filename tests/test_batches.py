@@ -6,7 +6,6 @@ import pytest
 
 from controllers import make_controller
 from controllers.base import Controller
-from harness.errors import HarnessError
 from harness.flight_points import parse_point
 from harness.plant.native import NativeBackend
 from harness.runner import Group, simulate, simulate_groups
@@ -71,10 +70,14 @@ def test_a_failing_controller_stops_only_its_own_group():
             _assert_identical(from_batch, from_alone)
 
 
-def test_groups_of_different_durations_need_one_duration():
+def test_groups_of_different_durations_each_run_their_own():
     groups = [Group(make_controller("smc-sat"), scenario_by_name(s), [parse_point("cruise")]) for s in ("q-step", "q-pulse")]
-    with pytest.raises(HarnessError, match="a batch needs one duration_s"):
-        simulate_groups(NativeBackend(), groups)
+    batched = simulate_groups(NativeBackend(), groups)
+    for group, (result,) in zip(groups, batched):
+        (alone,) = simulate(NativeBackend(), group.controller, group.scenario, group.points)
+        assert result.data["time_s"].iloc[-1] == pytest.approx(group.scenario.duration_s)
+        assert result.metadata["duration_s"] == group.scenario.duration_s
+        _assert_identical(result, alone)
 
 
 CAMPAIGNS_CHECKED = ("smc-p-term", "do-smc-p-term", "ndi-lateral", "adaptive-mach", "do-disturbance", "civil-turbulence")

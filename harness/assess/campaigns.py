@@ -29,6 +29,7 @@ from controllers.ndi import DESIRED_DYNAMICS
 from controllers.base import Controller
 from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
+from harness.parallel import cores, map_forked, shares
 from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, FlightPoint, parse_point
 from harness.results import Result, result_metrics
 from harness.runner import CASE_TIME_LIMIT_S, Group, simulate, simulate_groups
@@ -222,11 +223,15 @@ def run_series(series: Series, make_backend: Callable, seed: int) -> list[Result
     return results
 
 
+SHARED_BATCH_CASES = 50  # a batch of at least this many cases is dealt over the cores
+
+
 def _batches(series_list, make_backend: Callable) -> list[list[Series]]:
-    """The series in lockstep batches: thesis series of one duration share a batch (up to the backend's
-    batch limit), turbulent ones a batch of their own; an outside controller keeps its own batch (it runs
-    contained). On JSBSim a turbulent series keeps its own batch too: its gusts are seeded by its cases'
-    places in the batch, where the native plant takes each case's (seed, place in its series)."""
+    """The series in lockstep batches: the thesis's series share a batch (up to the backend's batch limit;
+    each runs its own scenario's duration), turbulent ones a batch of their own, dealt over the cores when
+    large; an outside controller keeps its own batch (it runs contained). On JSBSim a turbulent series
+    keeps its own batch too: its gusts are seeded by its cases' places in the batch, where the native
+    plant takes each case's (seed, place in its series)."""
     from controllers import BUILTIN_CONTROLLERS
 
     backend = make_backend(False, 0)
@@ -236,29 +241,67 @@ def _batches(series_list, make_backend: Callable) -> list[list[Series]]:
         if series.controller not in BUILTIN_CONTROLLERS or (series.turbulence and backend.name != "native"):
             alone.append([series])
             continue
-        batches = shared.setdefault((series.turbulence, scenario_by_name(series.scenario).duration_s), [[]])
+        batches = shared.setdefault(series.turbulence, [[]])
         if backend.max_batch is not None and sum(len(s.points) for s in batches[-1]) + len(series.points) > backend.max_batch:
             batches.append([])
         batches[-1].append(series)
-    return [batch for batches in shared.values() for batch in batches if batch] + alone
+    # a large batch dealt over the cores (a case's numbers do not depend on its batch); a small one is
+    # not: its time goes on the per-step overhead, which sharing would only repeat
+    return [share for batches in shared.values() for batch in batches if batch
+            for share in shares(batch, cores() if sum(len(s.points) for s in batch) >= SHARED_BATCH_CASES else 1)
+            ] + alone
+
+
+def merged_groups(batch: list[Series]) -> list[tuple[list[Series], Group]]:
+    """The series of a batch as controller groups: series of one thesis controller and scenario whose
+    parameters differ only in per-case parameters (controllers.base) fly as one group, one instance of
+    the controller with those parameters as per-case values; each group with the series it holds."""
+    from controllers import BUILTIN_CONTROLLERS
+
+    merged: dict[tuple, list[Series]] = {}
+    for series in batch:
+        declared = BUILTIN_CONTROLLERS[series.controller].parameters
+        shared = tuple((k, v) for k, v in series.params if not declared[k].per_case)
+        merged.setdefault((series.controller, series.scenario, shared), []).append(series)
+    groups = []
+    for (controller, scenario, _), members in merged.items():
+        declared = BUILTIN_CONTROLLERS[controller].parameters
+        full = [{**{k: spec.default for k, spec in declared.items()}, **dict(s.params)} for s in members]
+        params = {}
+        for name in declared:
+            values = [p[name] for p in full]
+            if any(v != values[0] for v in values):  # one value per case, each series' for its points
+                params[name] = [v for p, s in zip(full, members) for v in [p[name]] * len(s.points)]
+            elif name in dict(members[0].params):
+                params[name] = values[0]
+        points = [point for s in members for point in points_of(s.points)]
+        groups.append((members, Group(make_controller(controller, params), scenario_by_name(scenario), points)))
+    return groups
 
 
 def _run_batch(batch: list[Series], make_backend: Callable, seed: int) -> list[list[Result]]:
+    """The batch's series' results, in the batch's order."""
     if len(batch) == 1:
         return [run_series(batch[0], make_backend, seed)]
-    groups = [Group(make_controller(s.controller, dict(s.params)), scenario_by_name(s.scenario), points_of(s.points))
-              for s in batch]
-    n_cases = sum(len(g.points) for g in groups)
+    groups = merged_groups(batch)
+    n_cases = sum(len(group.points) for _, group in groups)
     if batch[0].turbulence:  # each case's gusts as in its series alone: seeded by (seed, its place in the series)
-        backend = make_backend(True, seed, case_seeds=[(seed, i) for s in batch for i in range(len(s.points))])
+        backend = make_backend(True, seed, case_seeds=[(seed, i) for members, _ in groups for s in members
+                                                        for i in range(len(s.points))])
     else:
         backend = make_backend(False, seed)
-    results = simulate_groups(backend, groups, seed=seed if batch[0].turbulence else None,
+    results = simulate_groups(backend, [group for _, group in groups], seed=seed if batch[0].turbulence else None,
                               time_limit_s=CASE_TIME_LIMIT_S * n_cases)
-    for group, series_results in zip(groups, results):
-        for result in series_results:
-            add_true_disturbance(result, group.controller)
-    return results
+    by_series = {}
+    for (members, _), group_results in zip(groups, results):
+        start = 0
+        for series in members:
+            by_series[series.key()] = group_results[start:start + len(series.points)]
+            start += len(series.points)
+            controller = make_controller(series.controller, dict(series.params))  # its design model, for the truth
+            for result in by_series[series.key()]:
+                add_true_disturbance(result, controller)
+    return [by_series[series.key()] for series in batch]
 
 
 def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callable | None = None) -> CampaignRuns:
@@ -269,14 +312,21 @@ def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callab
         for series in CAMPAIGNS[name].series:
             unique.setdefault(series.key(), series)
     runs = CampaignRuns()
+    batches = _batches(unique.values(), make_backend)
     done = 0
-    for batch in _batches(unique.values(), make_backend):
-        for series, results in zip(batch, _run_batch(batch, make_backend, seed)):
-            runs.results[series.key()] = results
+
+    def answered(index: int, results: list[list[Result]]) -> None:
+        nonlocal done
+        batch = batches[index]
+        for series, series_results in zip(batch, results):
+            runs.results[series.key()] = series_results
         done += len(batch)
         if progress is not None:
             label = f"{batch[0].controller} {batch[0].scenario}" if len(batch) == 1 else f"{len(batch)} series in one batch"
             progress(done, len(unique), label)
+
+    map_forked(lambda batch: _run_batch(batch, make_backend, seed), batches, on_answer=answered)
+    runs.results = {key: runs.results[key] for key in unique}  # in the campaigns' order
     return runs
 
 

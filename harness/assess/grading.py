@@ -24,6 +24,7 @@ from harness.assess.campaigns import (
 from harness.flight_points import reference_condition
 from harness.plant.aircraft_data import default_schedule
 from harness.plant.atmosphere import gravity_fps2
+from harness.parallel import cores, map_forked, shares
 from harness.results import result_metrics
 
 # points flown in the terminal flight phase (MIL-F-8785C Category C); all others are Category B
@@ -51,39 +52,45 @@ def grade(names, runs: CampaignRuns) -> pd.DataFrame:
     """The metrics table with the verdicts: Table 7.2 (``t72_*``, against the steady state), the
     steady-state error against the demand (``sse_*``), the civil requirements (``civil_*``), each with the
     reason it failed, the LOES short-period level, the dropback of a pulse, and, for step runs graded over
-    a shorter window than the run, the same verdicts over the whole run (``long_*``)."""
-    rows = []
-    for row, (campaign, series, scenario, result, window) in graded_cases(names, runs):
-        m, d, tracking = row, result.data, scenario.tracking
-        point = points_of([row["point"]])[0]
-        duration = result.metadata["duration_s"]
-        row = {**row, **_verdict_columns("t72", criteria.table_7_2(m)),
-               **_verdict_columns("sse", criteria.steady_state_error(m))}
-        inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
-        amplitude = scenario.amplitude_rad()
-        measured = inside.sum() >= 3
-        if measured:
-            civil = criteria.civil_requirements(
-                d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
-                point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
-                m["control_activity_pct"] if series.turbulence else None)
-        else:
-            civil = criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
-        row.update(_verdict_columns("civil", civil))
-        full_run = scenario.metric_window_s(duration)
-        if scenario.shape == "step" and window != full_run:
-            long = result_metrics(d, scenario, duration, full_run)
-            row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
-                       long_steady_state_error_pct=long["steady_state_error_pct"],
-                       long_t72_pass=criteria.table_7_2(long).passed,
-                       long_sse_pass=criteria.steady_state_error(long).passed)
-        if measured:
-            row.update(_equivalent_system(series, point, row["point"], d, inside, amplitude, tracking.signal))
-        if series.scenario == "q-pulse" and result.status == "ok":
-            row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
-                                         d["theta_pert_rad"].to_numpy(), window[1]))
-        rows.append(row)
-    return pd.DataFrame(rows)
+    a shorter window than the run, the same verdicts over the whole run (``long_*``). The responses are
+    graded on every core, in shares (harness.parallel)."""
+    cases = list(graded_cases(names, runs))
+    graded = map_forked(lambda share: [_graded_row(row, case) for row, case in share], shares(cases, cores()))
+    return pd.DataFrame([row for share in graded for row in share])
+
+
+def _graded_row(row: dict, case) -> dict:
+    """One response's row of ``grade``: its metrics (``row``) with the verdicts."""
+    campaign, series, scenario, result, window = case
+    m, d, tracking = row, result.data, scenario.tracking
+    point = points_of([row["point"]])[0]
+    duration = result.metadata["duration_s"]
+    row = {**row, **_verdict_columns("t72", criteria.table_7_2(m)),
+           **_verdict_columns("sse", criteria.steady_state_error(m))}
+    inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
+    amplitude = scenario.amplitude_rad()
+    measured = inside.sum() >= 3
+    if measured:
+        civil = criteria.civil_requirements(
+            d["time_s"][inside].to_numpy(), d[tracking.signal][inside].to_numpy(), amplitude,
+            point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
+            m["control_activity_pct"] if series.turbulence else None)
+    else:
+        civil = criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
+    row.update(_verdict_columns("civil", civil))
+    full_run = scenario.metric_window_s(duration)
+    if scenario.shape == "step" and window != full_run:
+        long = result_metrics(d, scenario, duration, full_run)
+        row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
+                   long_steady_state_error_pct=long["steady_state_error_pct"],
+                   long_t72_pass=criteria.table_7_2(long).passed,
+                   long_sse_pass=criteria.steady_state_error(long).passed)
+    if measured:
+        row.update(_equivalent_system(series, point, row["point"], d, inside, amplitude, tracking.signal))
+    if series.scenario == "q-pulse" and result.status == "ok":
+        row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
+                                     d["theta_pert_rad"].to_numpy(), window[1]))
+    return row
 
 
 def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:

@@ -21,6 +21,7 @@ import pandas as pd
 from harness.assess import criteria
 from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns
 from harness.assess.figures import campaign_figure, cstar_figure
+from harness.parallel import cores, map_forked, shares
 from harness.assess.grading import (
     disagreements,
     grade,
@@ -108,6 +109,24 @@ def _image_tag(path: Path) -> str:
     return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}" style="max-width:100%">'
 
 
+def draw_figures(names, runs: CampaignRuns, out: Path) -> dict[str, list[Path]]:
+    """Every campaign's figures (its own, its extra signal's, C* for best-of-each), drawn on every core."""
+    jobs = []  # (campaign, drawing)
+    for name in names:
+        campaign, stem = CAMPAIGNS[name], file_stem(name)
+        jobs.append((name, lambda name=name, stem=stem: campaign_figure(name, runs, out / f"{stem}.png")))
+        if campaign.extra_signal:
+            jobs.append((name, lambda name=name, stem=stem, c=campaign: campaign_figure(
+                name, runs, out / f"{stem}_{c.extra_signal}.png", c.extra_signal, c.extra_truth)))
+        if name == "best-of-each":
+            jobs.append((name, lambda name=name, stem=stem: cstar_figure(runs, name, out / f"{stem}_cstar.png")))
+    drawn = map_forked(lambda share: [draw() for _, draw in share], shares(jobs, cores()))
+    figures: dict[str, list[Path]] = {name: [] for name in names}
+    for (name, _), path in zip(jobs, (path for share in drawn for path in share)):
+        figures[name].append(path)
+    return figures
+
+
 def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs: CampaignRuns,
                  claims: pd.DataFrame, disagreement: pd.DataFrame | None) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
@@ -122,16 +141,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     if disagreement is not None:
         files["disagreements"] = out / "disagreements.csv"
         disagreement.to_csv(files["disagreements"], index=False)
-    figures = {}
-    for name in names:
-        campaign = CAMPAIGNS[name]
-        stem = file_stem(name)
-        figures[name] = [campaign_figure(name, runs, out / f"{stem}.png")]
-        if campaign.extra_signal:
-            figures[name].append(campaign_figure(name, runs, out / f"{stem}_{campaign.extra_signal}.png",
-                                                 campaign.extra_signal, campaign.extra_truth))
-        if name == "best-of-each":
-            figures[name].append(cstar_figure(runs, name, out / f"{stem}_cstar.png"))
+    figures = draw_figures(names, runs, out)
     summary = summary_table(graded)
     shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
              "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",

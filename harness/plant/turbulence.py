@@ -50,15 +50,29 @@ def scales(altitude_ft: float) -> tuple[np.ndarray, np.ndarray]:
     return tuple((1 - blend) * a + blend * b for a, b in zip(low, high))
 
 
-class _DiscreteFilter:
-    def __init__(self, numerator, denominator, dt_s):
-        b, a, _ = signal.cont2discrete((numerator, denominator), dt_s, method="bilinear")
-        self.b, self.a = np.ravel(b), np.ravel(a)
-        self.zi = np.zeros(len(self.a) - 1)
+def _discrete(numerator, denominator, dt_s) -> tuple[np.ndarray, np.ndarray]:
+    """Bilinear-transform coefficients (b, a), normalised to a[0] = 1 as scipy's lfilter does."""
+    b, a, _ = signal.cont2discrete((numerator, denominator), dt_s, method="bilinear")
+    b, a = np.ravel(b), np.ravel(a)
+    return (b / a[0], a / a[0]) if a[0] != 1.0 else (b, a)
 
-    def step(self, x: float) -> float:
-        y, self.zi = signal.lfilter(self.b, self.a, [x], zi=self.zi)
-        return float(y[0])
+
+class _FilterBank:
+    """One forming filter per case (same order, coefficients per case), advanced for all cases at once in
+    the transposed direct form II, operation for operation as scipy's lfilter."""
+
+    def __init__(self, coefficients: list[tuple[np.ndarray, np.ndarray]]):
+        self.b = np.array([b for b, _ in coefficients]).T  # (order + 1, N)
+        self.a = np.array([a for _, a in coefficients]).T
+        self.z = np.zeros((self.b.shape[0] - 1, self.b.shape[1]))
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        b, a, z = self.b, self.a, self.z
+        y = z[0] + b[0] * x
+        for n in range(len(z) - 1):
+            z[n] = z[n + 1] + x * b[n + 1] - y * a[n + 1]
+        z[-1] = x * b[-1] - y * a[-1]
+        return y
 
 
 def _seed(value) -> int | list[int]:
@@ -80,10 +94,10 @@ class DrydenTurbulence:
 
     def reset(self, altitudes_ft, tas_fps, dt_s: float) -> None:
         self.dt_s = dt_s
-        self._cases = []
+        coefficients: list[list] = [[], [], []]  # per axis, per case
+        self._generators = []
         for i, (h, v) in enumerate(zip(altitudes_ft, tas_fps)):
             lengths, sigmas = scales(h)
-            filters = []
             for axis in range(3):
                 length, sigma, tau = lengths[axis], sigmas[axis], lengths[axis] / v
                 if axis == 0:
@@ -91,17 +105,16 @@ class DrydenTurbulence:
                 else:
                     k = sigma * math.sqrt(length / (math.pi * v))
                     numerator, denominator = [k * math.sqrt(3) * tau, k], [tau * tau, 2 * tau, 1.0]
-                filters.append(_DiscreteFilter(numerator, denominator, dt_s))
+                coefficients[axis].append(_discrete(numerator, denominator, dt_s))
             seed = [self.seed, i] if self.case_seeds is None else self.case_seeds[i]
-            self._cases.append((np.random.default_rng(seed), filters))
+            self._generators.append(np.random.default_rng(seed))
+        self._filters = [_FilterBank(axis) for axis in coefficients]
         self._noise_sigma = math.sqrt(math.pi / dt_s)
 
     def step(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        gusts = np.empty((3, len(self._cases)))
-        for i, (rng, filters) in enumerate(self._cases):
-            noise = rng.standard_normal(3) * self._noise_sigma
-            gusts[:, i] = [f.step(n) for f, n in zip(filters, noise)]
-        return gusts[0], gusts[1], gusts[2]
+        noise = np.array([rng.standard_normal(3) for rng in self._generators]).T * self._noise_sigma
+        u, v, w = (bank.step(n) for bank, n in zip(self._filters, noise))
+        return u, v, w
 
     def options(self) -> dict:
         return {"turbulence": self.severity, "seed": self.seed}
