@@ -19,9 +19,7 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-import control
 import numpy as np
-from scipy.signal import place_poles
 
 from controllers.base import Controller, Parameter
 from controllers.design_model import design_point
@@ -75,6 +73,7 @@ def chapter3_model(point_name: str = "FC8"):
 
 def pi_gains(point_name: str = "FC8") -> dict[str, float]:
     """Kw, Kq, Ki placing (3.10) with the integral state at PI_POLES; de = -Kw w - Kq q - Ki eps."""
+    from scipy.signal import place_poles
     a, b, _, _ = chapter3_model(point_name)
     a_aug = np.zeros((3, 3))
     a_aug[:2, :2] = a[1:3, 1:3]
@@ -93,6 +92,9 @@ def cstar_coefficients(point_name: str = "FC8") -> np.ndarray:
 
 
 def classical_figures(point_name: str = "FC8") -> dict:
+    """The chapter-3 laws' figures on the linear model (python-control, imported here: it is slow to import
+    and brings matplotlib)."""
+    import control
     a, b, _, _ = chapter3_model(point_name)
     unit_q = np.array([[0, 0, 1.0, 0]])
     # pitch-rate feedback (3.8)

@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 class DesiredDynamics:
     """One channel's desired dynamics of one kind, with its gains."""
@@ -64,6 +63,8 @@ class ReferenceModel:
         self.b = np.array([0.0, omega_rad_s**2])
 
     def reset(self, n_cases: int, dt_s: float, initial: np.ndarray) -> None:
+        from scipy.linalg import expm  # imported here: listing the controllers starts without scipy
+
         block = np.zeros((3, 3))
         block[:2, :2], block[:2, 2] = self.a * dt_s, self.b * dt_s
         discrete = expm(block)

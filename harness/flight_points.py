@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.plant.aircraft_data import ScheduleTable, default_schedule, load_conditions
+from harness.plant.aircraft_data import ScheduleTable, condition_coordinates, default_schedule
 from harness.plant.atmosphere import calibrated_airspeed_kts, isa
 from harness.errors import HarnessError
 from harness.units import G0_FPS2
@@ -41,8 +41,8 @@ class FlightPoint:
 def named_points() -> dict[str, FlightPoint]:
     """The thesis's four points (Table 7.3), chapter 8's cruise, then the ten CR-2144 conditions FC1..FC10."""
     points = {name: FlightPoint(m, h, name) for name, (m, h) in {**THESIS_POINTS, **CHAPTER_8_POINTS}.items()}
-    for name, row in load_conditions().iterrows():
-        points[name] = FlightPoint(float(row["mach"]), float(row["altitude_ft"]), name)
+    for name, (mach, altitude_ft) in condition_coordinates().items():
+        points[name] = FlightPoint(mach, altitude_ft, name)
     return points
 
 

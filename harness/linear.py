@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from harness.plant.aircraft_data import ScheduleTable, default_schedule
@@ -20,6 +21,9 @@ from harness.plant.equations import (
     ALTITUDE, DEFAULT_EQUATIONS, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W, ReferenceArrays, state_rates,
 )
 from harness.flight_points import FlightPoint, reference_condition
+
+if TYPE_CHECKING:
+    import control
 
 LONGITUDINAL_STATES = ("u_fps", "w_fps", "q_rad_s", "theta_rad")
 LATERAL_STATES = ("v_fps", "p_rad_s", "r_rad_s", "phi_rad", "psi_rad")
@@ -39,6 +43,8 @@ class LinearModel:
     def to_control(self) -> control.StateSpace:
         """The model as a python-control state-space object (outputs = all states)."""
         n = len(self.states)
+        import control  # imported when asked for: python-control is slow to import
+
         return control.ss(self.a, self.b, np.eye(n), np.zeros((n, len(self.inputs))),
                           states=list(self.states), inputs=list(self.inputs), outputs=list(self.states))
 

@@ -14,7 +14,6 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from harness.plant.aircraft_data import read_actuators, read_rudder_limit_schedule
 from harness.errors import HarnessError
@@ -37,6 +36,8 @@ class TustinFilter:
     """
 
     def __init__(self, numerator, denominator, dt_s: float, n_cases: int):
+        from scipy import signal  # imported here: commands that step no actuator start without it
+
         a, b, c, d = signal.tf2ss(numerator, denominator)
         self._a, self._b, self._c, dd, _ = signal.cont2discrete((a, b, c, d), dt_s, method="bilinear")
         self._d = float(dd[0, 0])

@@ -14,11 +14,16 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
+import csv
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
 
 from harness.errors import HarnessError
 from harness.units import RAD_PER_DEG
+
+if TYPE_CHECKING:  # pandas is imported where a table is read: commands that read none start without it
+    import pandas as pd
 
 AIRCRAFT_NAME = "b747"
 
@@ -72,6 +77,8 @@ def aircraft_dir() -> Path:
 
 def _read_csv(path: Path) -> pd.DataFrame:
     """One aircraft CSV as text cells (comment lines start with #); unreadable files in one sentence."""
+    import pandas as pd
+
     try:
         return pd.read_csv(path, comment="#", dtype=str, keep_default_na=False, encoding="utf-8")
     except UnicodeDecodeError as exc:
@@ -82,6 +89,8 @@ def _read_csv(path: Path) -> pd.DataFrame:
 
 def read_table(path: Path, required: tuple[str, ...], blank_means_zero: tuple[str, ...] = ()) -> pd.DataFrame:
     """Read one of the aircraft CSVs, refusing a missing column or a non-numeric or blank cell."""
+    import pandas as pd
+
     frame = _read_csv(path)
     row_names = frame["id"] if "id" in frame.columns else pd.Series(frame.index + 1).astype(str)
     if row_names.duplicated().any():
@@ -106,6 +115,24 @@ def read_table(path: Path, required: tuple[str, ...], blank_means_zero: tuple[st
         numeric[column] = values.astype(float)
     numeric.index = row_names
     return numeric
+
+
+def condition_name(row_id: str) -> str:
+    """A condition's name from its row id: ``CR2144_FC8`` -> ``FC8``."""
+    return row_id.replace("CR2144_", "")
+
+
+def condition_coordinates(directory: Path | None = None) -> dict[str, tuple[float, float]]:
+    """Each condition's (Mach, altitude ft) from flight_conditions.csv, read with the csv module: for what
+    only lists points (``b747-harness points`` starts without pandas). Everything else reads the data
+    through ``load_conditions``, which checks every cell."""
+    path = (aircraft_dir() if directory is None else Path(directory)) / "flight_conditions.csv"
+    try:
+        with open(path, encoding="utf-8", newline="") as file:
+            rows = list(csv.DictReader(line for line in file if not line.startswith("#")))
+        return {condition_name(row["id"]): (float(row["mach"]), float(row["altitude_ft"])) for row in rows}
+    except (OSError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise HarnessError(f"Cannot read the flight conditions of {path}: {type(exc).__name__}: {exc}.") from None
 
 
 def load_conditions(directory: Path | None = None) -> pd.DataFrame:
@@ -143,7 +170,7 @@ def _conditions(directory: Path, versions) -> pd.DataFrame:
     frame["alpha_trim_rad"] = conditions["alpha_trim_deg"] * RAD_PER_DEG
     for column in ("altitude_ft", "mach", "weight_lb", "Ix_slugft2", "Iy_slugft2", "Iz_slugft2", "Ixz_slugft2"):
         frame[column] = conditions[column]
-    frame.index = [name.replace("CR2144_", "") for name in frame.index]
+    frame.index = [condition_name(name) for name in frame.index]
     return frame[["mach", "altitude_ft", *TABLE_QUANTITIES]]
 
 
@@ -237,6 +264,8 @@ PRINTED_MODE_COLUMNS = ("short_period_zeta", "short_period_omega_rad_s", "phugoi
 def read_printed_modes(directory: Path | None = None) -> pd.DataFrame:
     """CR-2144's own printed bare-airframe modes (Tables IX-5, IX-9), indexed by condition; NaN where the
     value is not at hand (aircraft/b747/cr2144_modes.csv)."""
+    import pandas as pd
+
     path = (aircraft_dir() if directory is None else directory) / "cr2144_modes.csv"
     try:
         frame = pd.read_csv(path, comment="#", index_col="condition")

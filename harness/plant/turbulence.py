@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 from harness.errors import HarnessError
 from harness.units import FPS_PER_KT
@@ -52,6 +51,8 @@ def scales(altitude_ft: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _discrete(numerator, denominator, dt_s) -> tuple[np.ndarray, np.ndarray]:
     """Bilinear-transform coefficients (b, a), normalised to a[0] = 1 as scipy's lfilter does."""
+    from scipy import signal  # imported here: a plant without turbulence starts without it
+
     b, a, _ = signal.cont2discrete((numerator, denominator), dt_s, method="bilinear")
     b, a = np.ravel(b), np.ravel(a)
     return (b / a[0], a / a[0]) if a[0] != 1.0 else (b, a)
