@@ -9,13 +9,20 @@
   divergence watch) over the bare backend loop, same case, same steps;
 - jsbsim_backend_steps_per_s: one case on the JSBSim backend, backend.step in a bare loop;
 - jsbsim_bare_steps_per_s: fdm.run() alone on the same aircraft and case (commands set once);
-- jsbsim_overhead_ratio: backend time per step over bare time per step;
+- jsbsim_overhead_ratio: backend time per step over bare time per step (the State, built when read, is
+  not read); jsbsim_read_overhead_ratio: the same with the State read after every step, as in a closed loop;
 - native_vs_jsbsim_ratio: native single-case steps per second over the JSBSim backend's;
 - with --sweep: the sweep figures of benchmarks/sweep.py (throughput of a 1,000-case closed-loop batch,
   JSBSim against native per case, 2 workers against 1, Dask against the pool, peak memory of a
   100,000-case sweep; about two minutes);
-- with --assess: assess_native_s, the wall time of the full assessment on the native backend (all
-  campaigns, report written to a temporary folder), once (it takes about two minutes).
+- closed_loop_batch_aircraft_steps_per_s: 1,000 do-smc-p q-step cases in lockstep through the runner
+  (controller, recording of the tracked signals, divergence watch), aircraft-steps per second;
+- assess_native_s: the wall time of the full assessment on the native backend (all campaigns, report
+  written to a temporary folder), once; jsbsim_600k_frames_s: what bare fdm.run() needs for 600,000
+  frames (its time per frame above, times 600,000); assess_vs_jsbsim_frames_ratio: the first over the
+  second (--no-assess leaves the three out; --assess is kept for old scripts and changes nothing);
+- cli_startup_ratio: the wall time of ``b747-harness points`` over ``python -c "import numpy"``, each
+  the best of five fresh processes.
 Each figure is the best of three repetitions of at least --seconds of work.
 """
 
@@ -24,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -70,11 +78,42 @@ def bare_steps(n_cases: int, n_steps: int, backend=None):
     return work
 
 
+def read_steps(n_steps: int, backend):
+    """n_steps of backend.step on one case, reading the State after each (as a closed loop does)."""
+    backend.reset([point_by_name("climb")])
+    commands = Surfaces(np.full(1, 0.001), np.full(1, 0.001), np.zeros(1))
+
+    def work():
+        for _ in range(n_steps):
+            backend.step(commands).values
+
+    return work
+
+
+def closed_loop_batch(n_cases: int, duration_s: float):
+    """simulate of n_cases do-smc-p q-step cases at the four points, recording what a sweep records."""
+    names = tuple(THESIS_POINTS)
+    points = [point_by_name(names[i % 4]) for i in range(n_cases)]
+    scenario = scenario_by_name("q-step")
+    return lambda: simulate(NativeBackend(), make_controller("do-smc-p"), scenario, points, duration_s,
+                            fields=("q_rad_s", "elevator_rad"))
+
+
+def _best_process_s(command: list[str], repetitions: int = 5) -> float:
+    best = float("inf")
+    for _ in range(repetitions):
+        start = time.perf_counter()
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--seconds", type=float, default=2.0, help="minimum work per repetition")
-    parser.add_argument("--assess", action="store_true", help="also time the full native assessment")
+    parser.add_argument("--assess", action="store_true", help="kept for old scripts: the assessment is always timed")
+    parser.add_argument("--no-assess", action="store_true", help="leave out the full native assessment")
     parser.add_argument("--sweep", action="store_true", help="also run the sweep benchmarks (benchmarks/sweep.py)")
     args = parser.parse_args()
 
@@ -89,6 +128,7 @@ def main() -> int:
     )
     jsbsim_steps = 2000
     jsbsim_s = _best_of_three(bare_steps(1, jsbsim_steps, JSBSimBackend()), args.seconds)
+    jsbsim_read_s = _best_of_three(read_steps(jsbsim_steps, JSBSimBackend()), args.seconds)
     bare_backend = JSBSimBackend()
     bare_backend.reset([point_by_name("climb")])
     fdm = bare_backend._fdms[0]
@@ -100,6 +140,10 @@ def main() -> int:
             fdm.run()
 
     bare_s = _best_of_three(bare_jsbsim, args.seconds)
+    loop_cases, loop_duration_s = 1000, 30.0
+    closed_loop_s = _best_of_three(closed_loop_batch(loop_cases, loop_duration_s), args.seconds)
+    numpy_s = _best_process_s([sys.executable, "-c", "import numpy"])
+    points_s = _best_process_s([sys.executable, "-m", "harness", "points"])
     figures = {
         "native_single_steps_per_s": single_steps / single_s,
         "native_batch_aircraft_steps_per_s": batch_cases * batch_steps / batch_s,
@@ -109,12 +153,15 @@ def main() -> int:
         "jsbsim_backend_steps_per_s": jsbsim_steps / jsbsim_s,
         "jsbsim_bare_steps_per_s": jsbsim_steps / bare_s,
         "jsbsim_overhead_ratio": jsbsim_s / bare_s,
+        "jsbsim_read_overhead_ratio": jsbsim_read_s / bare_s,
         "native_vs_jsbsim_ratio": (single_steps / single_s) / (jsbsim_steps / jsbsim_s),
+        "closed_loop_batch_aircraft_steps_per_s": loop_cases * round(loop_duration_s / 0.01) / closed_loop_s,
+        "cli_startup_ratio": points_s / numpy_s,
         "dt_s": 0.01,
         "python": platform.python_version(),
         "numpy": np.__version__,
     }
-    if args.assess:
+    if not args.no_assess:
         import contextlib
         import io
         import tempfile
@@ -125,6 +172,8 @@ def main() -> int:
             start = time.perf_counter()
             cli_main(["assess", "--out", out, "--quiet"])
             figures["assess_native_s"] = time.perf_counter() - start
+        figures["jsbsim_600k_frames_s"] = 600_000 * bare_s / jsbsim_steps
+        figures["assess_vs_jsbsim_frames_ratio"] = figures["assess_native_s"] / figures["jsbsim_600k_frames_s"]
     if args.sweep:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from sweep import sweep_figures

@@ -95,6 +95,28 @@ class State:
         return State(self.values[:, i : i + 1])
 
 
+_VALUES = State.__dict__["values"]  # the slot behind State.values
+
+
+class LazyState(State):
+    """A State whose values are built on first use, by ``build()``: a backend that can step without
+    building its State (JSBSim's, stepped in a loop that reads nothing) pays for it only when it is read."""
+
+    __slots__ = ("_build",)
+
+    def __init__(self, build):
+        self._build = build
+
+    @property
+    def values(self) -> np.ndarray:
+        try:
+            return _VALUES.__get__(self)
+        except AttributeError:
+            values = self._build()
+            _VALUES.__set__(self, values)
+            return values
+
+
 def _field(index: int, name: str) -> property:
     return property(lambda self: self.values[index], doc=f"{name}, shape (N,)")
 

@@ -29,7 +29,7 @@ from harness.jsbsim.properties import (
     JSBSIM_TURBULENCE,
 )
 from harness.plant.native import DEFAULT_DT_S, check_step
-from harness.state import State, sample_time_s
+from harness.state import LazyState, State, sample_time_s
 
 
 
@@ -160,31 +160,50 @@ class JSBSimBackend(BackendBase):
         managers = [fdm.get_property_manager() for fdm in self._fdms]
         self._read_nodes = [[pm.get_node(name) for name in READ_EVERY_STEP] for pm in managers]
         self._command_nodes = [[pm.get_node(name) for name in COMMAND_PROPERTIES] for pm in managers]
-        n = len(self._fdms)
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
         self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
         self._steps = 0
-        # per case: the last integrated values, derivatives, predicted increment and unexplained change
-        self._history: list[tuple | None] = [None] * n
-        self._state = self._read([(0.0, 0.0, 0.0)] * n)
+        self._getters = [[node.get_double_value for node in nodes] for nodes in self._read_nodes]
+        self._setters = [[node.set_double_value for node in nodes] for nodes in self._command_nodes]
+        first = [[get() for get in getters] for getters in self._getters]
+        # per case, the properties read at the last three frames (k - 2, k - 1, k); at run_ic JSBSim starts
+        # its derivative history with the current values, which the first frame repeated stands for
+        self._frames = [(values, values, values) for values in first]
+        self._state = self._next_frame_state()
         return self._state
 
     def step(self, commands: Surfaces) -> State:
-        commands = Surfaces(*commands).for_cases(len(self._fdms))
-        per_case = list(zip(*(c.tolist() for c in commands)))
-        for fdm, nodes, values in zip(self._fdms, self._command_nodes, per_case):
-            for node, value in zip(nodes, values):
-                node.set_double_value(value)
+        n = len(self._fdms)
+        surfaces = [c.tolist() if isinstance(c, np.ndarray) and c.shape == (n,) else None for c in commands]
+        if None in surfaces:
+            surfaces = [c.tolist() for c in Surfaces(*commands).for_cases(n)]
+        per_case = list(zip(*surfaces))
+        frames = []
+        for fdm, (set_elevator, set_aileron, set_rudder), getters, (elevator, aileron, rudder), (_, before, now) in zip(
+                self._fdms, self._setters, self._getters, per_case, self._frames):
+            set_elevator(elevator)
+            set_aileron(aileron)
+            set_rudder(rudder)
             try:
                 fdm.run()
             except self._jsbsim.BaseError as exc:
                 raise HarnessError(f"JSBSim stopped at {sample_time_s(self._steps, self.dt_s)} s: {exc}") from None
+            frames.append((before, now, [get() for get in getters]))
+        self._frames = frames
         self._steps += 1
-        self._state = self._read(per_case)
+        self._state = self._next_frame_state(per_case)
         return self._state
 
-    def _read(self, commands: list[tuple[float, float, float]]) -> State:
-        """The State one frame ahead, built case by case in plain floats (JSBSim cases are stepped one by one).
+    def _next_frame_state(self, commands: list[tuple[float, float, float]] | None = None) -> State:
+        """The State of this frame, built when it is first read (harness.state.LazyState) from the frames
+        read so far (``_read``)."""
+        frames, steps = self._frames, self._steps  # step() replaces the list, never changes it
+        commands = commands or [(0.0, 0.0, 0.0)] * len(frames)
+        return LazyState(lambda: self._read(frames, commands, steps))
+
+    def _read(self, frames: list[tuple], commands: list[tuple[float, float, float]], steps: int) -> np.ndarray:
+        """The State one frame ahead, built case by case in plain floats (JSBSim cases are stepped one by one),
+        from each case's properties at frames k - 2, k - 1 and k.
 
         JSBSim integrates at the start of a frame with the derivatives of the frame before, so after a
         run() its states do not yet hold the surfaces just commanded; the next frame's integration does,
@@ -198,26 +217,24 @@ class JSBSimBackend(BackendBase):
         velocities (the wind held over the frame); w-dot, n_z and the surfaces are this frame's, as the
         native plant's are those of the start of its step.
         """
-        time_s = sample_time_s(self._steps, self.dt_s)
+        time_s = sample_time_s(steps, self.dt_s)
         dt = self.dt_s
+        n = N_INTEGRATED
         columns = []
-        for case, (nodes, (u0, w0, q0, theta0), command) in enumerate(zip(self._read_nodes, self._trim, commands)):
-            values = [node.get_double_value() for node in nodes]
-            now, derivatives = values[:N_INTEGRATED], values[N_INTEGRATED:2 * N_INTEGRATED]
-            history = self._history[case]
-            if history is None:  # at run_ic JSBSim starts its derivative history with the current values
-                drift = [0.0] * N_INTEGRATED
+        for (u0, w0, q0, theta0), (oldest, before, values), command in zip(self._trim, frames, commands):
+            now, derivatives = values[:n], values[n:2 * n]
+            previous = before[n:2 * n]
+            if steps:  # what the last frame changed beyond the increment predicted for it
+                done = [dt * (1.5 * d - 0.5 * d0) for d, d0 in zip(previous, oldest[n:2 * n])]
+                drift = [math.remainder(x - x0 - step, 2 * math.pi) if i == PSI_ROW else x - x0 - step
+                         for i, (x, x0, step) in enumerate(zip(now, before[:n], done))]
+            else:
+                drift = [0.0] * n
                 drift[THETA_ROW] = -q0 * dt
-                history = (now, derivatives, [dt * d for d in derivatives], drift)
-            before, previous, increment_done, drift = history
-            if self._steps:
-                drift = [math.remainder(x - x0 - done, 2 * math.pi) if i == PSI_ROW else x - x0 - done
-                         for i, (x, x0, done) in enumerate(zip(now, before, increment_done))]
             increment = [dt * (1.5 * d - 0.5 * d0) for d, d0 in zip(derivatives, previous)]
-            self._history[case] = (now, derivatives, increment, drift)
             u, v, w, p, q, r, phi, theta, psi, h = (x + step + extra for x, step, extra in zip(now, increment, drift))
             (u_air, v_air, w_air, mach, vt, vc, z_lbs, mass, g,
-             elevator, aileron, rudder, rudder_limit) = values[2 * N_INTEGRATED:]
+             elevator, aileron, rudder, rudder_limit) = values[2 * n:]
             wind_u, wind_v, wind_w = now[0] - u_air, now[1] - v_air, now[2] - w_air
             ua, va, wa = u - wind_u, v - wind_v, w - wind_w
             vt_next = math.sqrt(ua * ua + va * va + wa * wa)
@@ -232,4 +249,4 @@ class JSBSimBackend(BackendBase):
                 elevator, aileron, rudder, rudder_limit,
                 wind_u, wind_v, wind_w,
             ))
-        return State(np.array(columns, dtype=float).T)
+        return np.array(columns, dtype=float).T
