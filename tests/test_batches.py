@@ -104,3 +104,25 @@ def test_the_assessment_in_batches_grades_as_series_run_one_by_one():
     graded_batched, graded_alone = grade(CAMPAIGNS_CHECKED, batched), grade(CAMPAIGNS_CHECKED, alone)
     assert graded_batched.equals(graded_alone)
     assert len(graded_batched) == sum(len(s.points) for n in CAMPAIGNS_CHECKED for s in CAMPAIGNS[n].series)
+
+
+@pytest.mark.parametrize("name", sorted(__import__("controllers").BUILTIN_CONTROLLERS))
+def test_every_per_case_parameter_of_every_thesis_controller_gives_each_case_its_own_numbers(name):
+    from controllers import BUILTIN_CONTROLLERS
+
+    declared = BUILTIN_CONTROLLERS[name].parameters
+    varied = {}
+    for key, spec in declared.items():
+        if not spec.per_case:
+            continue
+        if isinstance(spec.default, str):
+            varied[key] = ["cruise", "0.7/30000"] if key == "design_point" else [spec.default, spec.default]
+        else:
+            varied[key] = [spec.default, spec.default * 1.1]
+    scenario = scenario_by_name("p-step" if name.startswith("ndi-lateral") else "q-step", {"start_s": 0.5})
+    points = [parse_point("climb"), parse_point("approach")]
+    together = simulate(NativeBackend(), make_controller(name, varied), scenario, points, duration_s=3.0)
+    for i, result in enumerate(together):
+        alone_params = {key: values[i] for key, values in varied.items()}
+        (alone,) = simulate(NativeBackend(), make_controller(name, alone_params), scenario, [points[i]], duration_s=3.0)
+        _assert_identical(result, alone)

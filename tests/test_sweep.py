@@ -15,6 +15,7 @@ import controllers
 from controllers.open_loop import OpenLoop
 from harness.cli import main
 from harness.errors import HarnessError
+from harness.metrics import METRIC_KEYS
 from harness.sweep.run import WORKER_LOST, run_sweep, run_unit, work_units
 from harness.sweep.spec import load_spec, parse_spec
 
@@ -208,3 +209,18 @@ def test_histories_are_stored_when_asked(tmp_path):
     assert set(histories["key"]) == set(results["key"])
     assert {"time_s", "q_rad_s", "elevator_rad", "theta_rad"} <= set(histories.columns)
     assert results["short_period_level"].between(1, 4).all()
+
+
+def test_a_gain_grid_runs_in_one_unit_with_the_numbers_of_each_value_alone():
+    spec = parse_spec({"sweep": {"name": "grid", "duration_s": 8.0, "scenarios": ["q-step"]},
+                       "controllers": [{"name": "do-smc-p", "grid": {"kp": [0.5, 1.5, 3.0], "k": [0.005, 0.02]}},
+                                       {"name": "ndi-pi", "grid": {"design_point": ["cruise", "climb"]}}],
+                       "points": {"names": ["climb", "approach"]}}, text="grid")
+    units = list(work_units(spec))
+    assert [len(cases) for _, cases in units] == [12, 4]  # each controller's grid x points: one unit
+    for _, cases in units:
+        together, _ = run_unit(cases)
+        for case, record in zip(cases, together):
+            (alone,) = run_unit([case])[0]
+            assert record["status"] == alone["status"] == "ok"
+            assert {k: record[k] for k in METRIC_KEYS} == {k: alone[k] for k in METRIC_KEYS}

@@ -13,6 +13,8 @@ def cmd_controllers(args) -> int:
 
     sources = [(BUILTIN_CONTROLLERS, "built-in"), (outside_controllers(), "plug-in")]
     listing = [{"name": name, "parameters": {k: p.default for k, p in cls.parameters.items()},
+                "parameter_descriptions": {k: p.description for k, p in cls.parameters.items()},
+                "per_case": [k for k, p in cls.parameters.items() if source == "built-in" and p.per_case],
                 "equations": getattr(cls, "equations", ""), "description": getattr(cls, "description", ""),
                 "source": source}
                for found, source in sources for name, cls in found.items()]
@@ -20,9 +22,11 @@ def cmd_controllers(args) -> int:
         print(json.dumps(listing, indent=2))
         return 0
     for entry in listing:
-        params = ", ".join(f"{k}={v}" for k, v in entry["parameters"].items()) or "-"
         origin = "" if entry["source"] == "built-in" else " [plug-in]"
-        print(f"{entry['name']:<22} {entry['description']}{origin}\n{'':<22} thesis {entry['equations'] or '-'}; {params}")
+        print(f"{entry['name']:<22} {entry['description']}{origin}; thesis {entry['equations'] or '-'}")
+        for name, default in entry["parameters"].items():
+            mark = " (one value per case in a batch)" if name in entry["per_case"] else ""
+            print(f"{'':<4}{name} = {default}: {entry['parameter_descriptions'][name]}{mark}")
     return 0
 
 

@@ -104,7 +104,11 @@ def _run_unit(cases, levels, histories, time_limit_s):
     # the native plant seeds each case's turbulence by its own seed, JSBSim the unit's by the first
     backend = make_backend(first.backend, dt_s=first.dt_s, turbulence="moderate" if first.turbulence == "moderate" else None,
                            seed=first.seed, case_seeds=seeds, derivative_scales=scales)
-    controller = make_controller(first.controller, dict(first.params))
+    params = {}  # a value shared by the unit's cases, or one per case (Case.batch_key)
+    for name, value in first.params:
+        values = [dict(c.params)[name] for c in cases]
+        params[name] = value if all(v == value for v in values) else values
+    controller = make_controller(first.controller, params)
     scenario = scenario_by_name(first.scenario)
     results = simulate(backend, controller, scenario, points, first.duration_s,
                        sensor_noise=dict(first.sensor_noise) or None, noise_seeds=seeds,

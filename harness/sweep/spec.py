@@ -75,9 +75,23 @@ class Case:
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
     def batch_key(self) -> tuple:
-        """Cases with the same batch key run in one vectorised batch."""
-        return (self.backend, self.controller, self.params, self.scenario, self.duration_s, self.dt_s,
-                self.turbulence, tuple(name for name, _ in self.sensor_noise))
+        """Cases with the same batch key run in one vectorised batch: a thesis controller's per-case
+        parameters (controllers.base) may differ within it, so a gain grid fills one batch."""
+        per_case = per_case_parameters(self.controller)
+        shared = tuple((name, value) for name, value in self.params if name not in per_case)
+        return (self.backend, self.controller, shared, tuple(name for name, _ in self.params), self.scenario,
+                self.duration_s, self.dt_s, self.turbulence, tuple(name for name, _ in self.sensor_noise))
+
+
+@functools.lru_cache(maxsize=None)
+def per_case_parameters(controller: str) -> frozenset[str]:
+    """The parameters of a built-in controller that take one value per case (none for a plug-in: its
+    law may not be written for arrays)."""
+    from controllers import BUILTIN_CONTROLLERS
+
+    if controller not in BUILTIN_CONTROLLERS:
+        return frozenset()
+    return frozenset(name for name, spec in BUILTIN_CONTROLLERS[controller].parameters.items() if spec.per_case)
 
 
 @dataclass(frozen=True)
