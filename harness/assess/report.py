@@ -128,7 +128,9 @@ def draw_figures(names, runs: CampaignRuns, out: Path) -> dict[str, list[Path]]:
 
 
 def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs: CampaignRuns,
-                 claims: pd.DataFrame, disagreement: pd.DataFrame | None) -> dict[str, Path]:
+                 claims: pd.DataFrame, disagreement: pd.DataFrame | None,
+                 figures: dict[str, list[Path]] | None = None) -> dict[str, Path]:
+    """The report's files in ``out``; ``figures`` as ``draw_figures`` gives them (drawn here when None)."""
     out.mkdir(parents=True, exist_ok=True)
     files = {"metrics": out / "metrics.csv", "claims": out / "thesis_vs_ours.csv", "levels": out / "levels.csv"}
     graded.to_csv(files["metrics"], index=False)
@@ -141,7 +143,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     if disagreement is not None:
         files["disagreements"] = out / "disagreements.csv"
         disagreement.to_csv(files["disagreements"], index=False)
-    figures = draw_figures(names, runs, out)
+    figures = draw_figures(names, runs, out) if figures is None else figures
     summary = summary_table(graded)
     shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
              "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",

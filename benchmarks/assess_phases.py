@@ -1,0 +1,73 @@
+"""Where the full native assessment spends its wall time, phase by phase, measured in one run.
+
+    python benchmarks/assess_phases.py [--json]
+
+- import_s: importing the assessment (pandas, scipy, the controllers);
+- simulate_s: every campaign's series, in lockstep batches dealt over the cores;
+- grade_s: metrics over the graded windows, verdicts and the 150 equivalent-system fits (on every core);
+- claims_s: the thesis's claims beside ours;
+- figures_s: the campaigns' figures (matplotlib, on every core);
+- report_s: writing the tables, report.md and index.html;
+- cores: the cores the shares were dealt over.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def phases() -> dict[str, float]:
+    start = time.perf_counter()
+    from harness.assess import campaigns, grading, report
+    from harness.assess.claims import thesis_claims
+    from harness.backend import make_backend
+    from harness.parallel import cores
+
+    def native(turbulent: bool, seed: int, case_seeds=None):
+        return make_backend("native", turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds)
+
+    names = list(campaigns.CAMPAIGNS)
+    figures = {"import_s": time.perf_counter() - start}
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder)
+        start = time.perf_counter()
+        runs = campaigns.run_campaigns(names, native)
+        figures["simulate_s"] = time.perf_counter() - start
+        start = time.perf_counter()
+        graded = grading.grade(names, runs)
+        figures["grade_s"] = time.perf_counter() - start
+        start = time.perf_counter()
+        claims = thesis_claims(graded, runs)
+        figures["claims_s"] = time.perf_counter() - start
+        start = time.perf_counter()
+        drawn = report.draw_figures(names, runs, out)
+        figures["figures_s"] = time.perf_counter() - start
+        start = time.perf_counter()
+        report.write_report(out, "native", names, graded, runs, claims, None, drawn)
+        figures["report_s"] = time.perf_counter() - start
+    figures["cores"] = cores()
+    return figures
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    figures = phases()
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        for key, value in figures.items():
+            print(f"{key:<12} {value:,.3g}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
