@@ -111,7 +111,13 @@ def case_result(i, local, record, recorded, commands, signals, last_row, status,
     finite = np.isfinite(mach) & np.isfinite(altitude_ft)
     envelope = envelope_record(mach[finite], altitude_ft[finite], data["time_s"].to_numpy()[finite])
     return Result(data=data, metadata=metadata, status=status, stop=stop, envelope=envelope,
-                  metrics=result_metrics(data, scenario, duration_s), point=point, reference=ref)
+                  metrics=_run_metrics(status, data, scenario, duration_s), point=point, reference=ref)
+
+
+def _run_metrics(status: Status, data: pd.DataFrame, scenario: Scenario, duration_s: float) -> dict:
+    """A run's step metrics; none for a run that stopped early (an overshoot read off a departure is no
+    overshoot)."""
+    return result_metrics(data, scenario, duration_s) if status == "ok" else dict.fromkeys(ALL_METRIC_KEYS)
 
 
 def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float,

@@ -78,6 +78,24 @@ def _out_of_bounds(name: str, array: np.ndarray) -> np.ndarray:
 _WATCHED = (*DIVERGENCE_BOUNDS, "u_fps", "v_fps", "w_fps")
 
 
+_UNITS = (("_rad_s", "deg/s", 1.0 / RAD_PER_DEG), ("_rad", "deg", 1.0 / RAD_PER_DEG), ("_fps", "ft/s", 1.0),
+          ("_ft", "ft", 1.0))
+
+
+def divergence_reason(name: str, value: float) -> str:
+    """Why a value stops its case, in the units a person reads: 'alpha 45.3 deg is beyond the physical
+    bound of +-45 deg', 'tas 2100 ft/s is beyond the physical bound of 50 to 2000 ft/s'."""
+    label, unit, scale = name, "", 1.0
+    for suffix, unit_name, factor in _UNITS:
+        if name.endswith(suffix):
+            label, unit, scale = name.removesuffix(suffix), f" {unit_name}", factor
+            break
+    bound = DIVERGENCE_BOUNDS[name]
+    limits = (f"{bound[0] * scale:,.6g} to {bound[1] * scale:,.6g}" if isinstance(bound, tuple)
+              else f"+-{bound * scale:,.6g}")
+    return f"{label} {value * scale:.4g}{unit} is beyond the physical bound of {limits}{unit}"
+
+
 def _divergences(state, alive: np.ndarray) -> list[tuple[int, str]]:
     """(case, reason) for every live case whose state is non-finite or out of bounds."""
     flags = {name: _out_of_bounds(name, getattr(state, name)) for name in _WATCHED}
@@ -86,7 +104,7 @@ def _divergences(state, alive: np.ndarray) -> list[tuple[int, str]]:
         for i in np.nonzero(flag & alive)[0]:
             value = getattr(state, name)[i]
             reason = (f"{name} is not finite" if not np.isfinite(value)
-                      else f"{name} = {value:.6g} is beyond the physical bound {DIVERGENCE_BOUNDS[name]}")
+                      else divergence_reason(name, float(value)))
             found.setdefault(int(i), reason)
     return sorted(found.items())
 

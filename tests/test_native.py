@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pytest
 
@@ -136,6 +138,9 @@ def test_divergence_stops_the_case_and_keeps_its_data():
                       [point_by_name("approach")], duration_s=300.0)[0]
     assert result.status == "diverged"
     assert "beyond the physical bound" in result.stop["reason"]
+    # in the units a person reads: "theta 85.2 deg is beyond the physical bound of +-85 deg"
+    assert re.fullmatch(r"(alpha|beta|theta|phi) -?[\d.]+ deg is beyond the physical bound of \+-\d+ deg|"
+                        r"[pqr] -?[\d.]+ deg/s is beyond the physical bound of \+-[\d.]+ deg/s", result.stop["reason"])
     assert result.data["time_s"].iloc[-1] == pytest.approx(result.stop["time_s"])
     assert result.data["elevator_rad"].min() == pytest.approx(-35 * RAD_PER_DEG)
 
