@@ -69,6 +69,7 @@ class Controller:
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
     equations: ClassVar[str] = ""  # the thesis equations the law implements, e.g. "(7.4), (7.18)"
+    scenario: ClassVar[str] = "q-step"  # what ``run`` flies when no scenario is given: the law's command
     parameters: ClassVar[Mapping[str, Parameter]] = {}
 
     def __init__(self, **params: object):

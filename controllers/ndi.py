@@ -94,6 +94,8 @@ class PitchRateNDI(Controller):
 class LateralNDI(Controller):
     """Roll- and yaw-rate NDI, thesis (7.4), aileron and rudder together; gains of Tables 7.4, 7.5."""
 
+    scenario = "p-step"
+
     kind = "p"
 
     def __init__(self, **params):

@@ -12,6 +12,7 @@ from harness.state import Command, State
 class OpenLoop(Controller):
     name = "none"
     description = "no feedback: the surfaces follow the scenario's open-loop inputs"
+    scenario = "elevator-doublet"
 
     def update(self, t_s: float, state: State, command: Command) -> Surfaces:
         ones = np.ones(state.n_cases)

@@ -139,3 +139,22 @@ def test_console_script_runs_the_default_job(tmp_path):
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "elevator-doublet at cruise with controller none on native: ok" in done.stdout
+
+
+@pytest.mark.parametrize("controller, scenario", [("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"), ("none", "elevator-doublet")])
+def test_run_without_a_scenario_flies_the_controller_s_command(capsys, tmp_path, controller, scenario):
+    code, out, _ = run_cli(capsys, "run", "--controller", controller, "--duration-s", "3", "--no-plot", "--json",
+                           "--out", str(tmp_path))
+    summary = json.loads(out)
+    assert code == 0 and summary["metadata"]["scenario"]["name"] == scenario
+    if scenario != "elevator-doublet":
+        assert summary["metrics"]["rise_time_s"] is not None
+
+
+def test_run_help_lists_the_scenarios(capsys):
+    from harness.scenarios import SCENARIOS
+
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert all(name in text for name in SCENARIOS)

@@ -285,3 +285,11 @@ def test_the_backend_state_is_jsbsims_next_frame():
             for name, prop in raw.items():
                 assert abs(fdm[prop] - predicted[name]) <= tolerance.get(name, 1e-6 * max(1.0, abs(fdm[prop]))), name
         predicted = {name: state.values[STATE_INDEX[name], 0] for name in raw}
+
+
+def test_the_script_command_writes_its_csv_and_one_replay_figure(tmp_path, capsys):
+    from harness.cli import main
+
+    code = main(["script", str(script_path("cruise")), "--out", str(tmp_path)])
+    assert code == 0, capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b747_cruise_doublets.csv", "b747_cruise_doublets_replay.png"]

@@ -48,12 +48,13 @@ def cmd_script(args) -> int:
 
     case, native, scripted = check_script(Path(args.script), args.aircraft_root)
     runs = {(case["point"], case["scenario"], case["controller"]): (native, scripted)}
-    csv_path = write_cases([case], runs, Path(args.out), Path(args.script).stem)
+    stem = Path(args.script).stem
+    csv_path = write_cases([case], runs, Path(args.out), stem, figure_name=lambda case: f"{stem}_replay")
     if args.json:
         print(json.dumps(json_safe({"pass": case["pass"], "csv": str(csv_path), "cases": [case]}), indent=2))
     else:
         _print_cases([case])
-        print(f"wrote {csv_path}")
+        print(f"wrote {csv_path} and {csv_path.with_name(f'{stem}_replay.png')}")
     return 0 if case["pass"] else 1
 
 

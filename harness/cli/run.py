@@ -42,8 +42,9 @@ def cmd_run(args) -> int:
     from harness.scenarios import scenario_by_name
 
     point = resolve_point(args)
-    scenario = scenario_by_name(args.scenario, parse_assignments(args.scenario_param, "--scenario-param"))
     controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
+    scenario_name = args.scenario or getattr(controller, "scenario", "elevator-doublet")  # the law's own command
+    scenario = scenario_by_name(scenario_name, parse_assignments(args.scenario_param, "--scenario-param"))
     check_seed(args.seed)
     if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
         raise HarnessError(f"--time-limit-s {args.time_limit_s:g} is not accepted; give a finite number of seconds "
@@ -111,6 +112,7 @@ def cmd_linear(args) -> int:
 
 def add_parsers(sub) -> None:
     from harness.plant.equations import DEFAULT_EQUATIONS, EQUATION_VARIANTS
+    from harness.scenarios import SCENARIOS
     from harness.plant.native import DEFAULT_DT_S
 
     points = sub.add_parser("points", help="list the named flight points")
@@ -121,7 +123,9 @@ def add_parsers(sub) -> None:
     run.add_argument("--backend", default="native", help="plant backend: native (default) or jsbsim")
     run.add_argument("--controller", default="none",
                      help="controller: a built-in or installed name, package.module:Class or file.py:Class (default none)")
-    run.add_argument("--scenario", default="elevator-doublet", help="scenario name (default elevator-doublet)")
+    run.add_argument("--scenario", default=None, metavar="SCENARIO",
+                     help=f"one of {', '.join(SCENARIOS)} (default: the controller's command: q-step for a pitch law, "
+                          "p-step for a lateral one, elevator-doublet open loop)")
     add_point_options(run, "cruise")
     run.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
     run.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")

@@ -157,8 +157,9 @@ def plan_cases(controller: str | None, scenarios: Sequence[str] | None) -> list[
     return plan
 
 
-def write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
-    """The comparison as CSV (one row per case and signal) and one difference plot per case; the CSV's path."""
+def write_cases(cases: list[dict], runs: dict, out: Path, stem: str, figure_name=None) -> Path:
+    """The comparison as CSV (``stem``.csv, one row per case and signal) and one difference plot per case,
+    named ``figure_name(case)`` (default: stem, point, scenario and controller); the CSV's path."""
     import pandas as pd
 
     from harness.plotting import plot_comparison
@@ -173,6 +174,7 @@ def write_cases(cases: list[dict], runs: dict, out: Path, stem: str) -> Path:
     pd.DataFrame(rows).to_csv(csv_path, index=False)
     for case in cases:
         native, jsbsim = runs[(case["point"], case["scenario"], case["controller"])]
-        plot_comparison(native, jsbsim, case,
-                        out / f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}.png")
+        name = (figure_name(case) if figure_name else
+                f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}")
+        plot_comparison(native, jsbsim, case, out / f"{name}.png")
     return csv_path
