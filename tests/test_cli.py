@@ -141,7 +141,8 @@ def test_console_script_runs_the_default_job(tmp_path):
     assert "elevator-doublet at cruise with controller none on native: ok" in done.stdout
 
 
-@pytest.mark.parametrize("controller, scenario", [("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"), ("none", "elevator-doublet")])
+@pytest.mark.parametrize("controller, scenario",
+                         [("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"), ("none", "elevator-doublet")])
 def test_run_without_a_scenario_flies_the_controller_s_command(capsys, tmp_path, controller, scenario):
     code, out, _ = run_cli(capsys, "run", "--controller", controller, "--duration-s", "3", "--no-plot", "--json",
                            "--out", str(tmp_path))
