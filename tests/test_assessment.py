@@ -1,5 +1,6 @@
 """A reduced assessment end to end: the report's files exist and its tables hold numbers."""
 
+import re
 
 import numpy as np
 import pandas as pd
@@ -117,3 +118,40 @@ def test_the_full_assessment_keeps_its_definitions(tmp_path):
     assert (claims.loc[claims["difference"] == "not kept", "reason"] != "").all()
     assert not any("rise time about 1 s" in c and s == "9.6.1" for c, s in zip(claims["claim"],
                                                                              claims["thesis_section"]))
+
+
+def test_the_report_opens_on_the_scorecard_with_every_four_point_series(report):
+    page = (report / "index.html").read_text()
+    text = re.sub(r"data:image/png;base64,[A-Za-z0-9+/=]+", "", page)
+    assert re.findall(r"<h2>([^<]*)</h2>", text)[0] == "Scorecard"
+    assert "NaN" not in text and "<NA>" not in text
+    card = pd.read_csv(report / "scorecard.csv")
+    # best-of-each's three laws at the four points, one cell each; do-disturbance's DO-SMC too
+    assert sorted(set(card["series"])) == ["do-smc", "do-smc-p", "ndi-pi", "smc-pi"]
+    assert (card.groupby("series").size() == 4).all()
+    assert not any(":" in p.name for p in report.iterdir())
+
+
+def _graded_cell(series, point, t72=True, sse=True, civil=True, level=1, status="ok"):
+    return {"campaign": "do-smc-p-term", "series": series, "point": point, "status": status, "t72_pass": t72,
+            "sse_pass": sse, "civil_pass": civil, "short_period_level": level, "rise_time_s": 1.0,
+            "overshoot_pct": 2.0, "steady_state_error_pct": 0.5, "t72_reason": None if t72 else "overshoot",
+            "sse_reason": None, "civil_reason": None if civil else "rise time"}
+
+
+def test_scorecard_grades_each_cell_and_says_where_a_law_passes():
+    from harness.assess.scorecard import scorecard, verdict_lines
+
+    points = ("climb", "cruise", "descent", "approach")
+    graded = pd.DataFrame([_graded_cell("DO-SMC", "climb", level=2), _graded_cell("DO-SMC", "cruise"),
+                           _graded_cell("DO-SMC", "descent", t72=False), _graded_cell("DO-SMC", "approach", civil=False),
+                           *[_graded_cell("DO-SMC-P", p) for p in points]])
+    card = scorecard(graded)
+    assert list(dict.fromkeys(card["series"])) == ["do-smc-p", "do-smc"]  # no failed cell first
+    grades = card.set_index(["series", "point"])["grade"]
+    assert [grades["do-smc", p] for p in points] == ["mixed", "pass", "fail", "mixed"]
+    assert (card[card["series"] == "do-smc-p"]["grade"] == "pass").all()
+    lines = verdict_lines(card)
+    assert lines["do-smc-p"] == "meets every verdict at climb, cruise, descent, approach."
+    assert lines["do-smc"] == ("meets every verdict at cruise; misses Level 2 at climb; Table 7.2 at descent; "
+                               "civil at approach.")

@@ -178,9 +178,10 @@ def table_5_1_changes(graded: pd.DataFrame, bare: pd.DataFrame) -> pd.DataFrame:
 
 
 def levels_map(graded: pd.DataFrame) -> pd.DataFrame:
-    """Short-period level (1-4) per controller (its thesis defaults) and flight point."""
+    """Short-period level (1-4) per controller (its thesis defaults; an outside controller by its reference)
+    and flight point."""
     picked = graded[graded["campaign"].isin(["best-of-each", "smc-four-points", "do-smc-p-term", "ndi-design-points",
-                                             "appendix-c"])]
+                                             "appendix-c"]) | graded["campaign"].str.startswith("outside:")]
     picked = picked[picked["series"].str.contains("designed at cruise") | (picked["campaign"] != "ndi-design-points")]
     if "short_period_level" not in picked:
         return pd.DataFrame()
@@ -206,9 +207,12 @@ def disagreements(graded: pd.DataFrame, native: pd.DataFrame) -> pd.DataFrame:
 
 
 def summary_table(graded: pd.DataFrame) -> pd.DataFrame:
+    """Per campaign: runs, how many ended ok and passed each verdict, median rise and overshoot; an outside
+    controller's campaign one row per series (``series``; "all" where a campaign's series are pooled)."""
     rows = []
-    for name, group in graded.groupby("campaign", sort=False):
-        rows.append({"campaign": name, "figures": CAMPAIGNS[name].figures, "runs": len(group),
+    for (name, series), group in graded.groupby(
+            ["campaign", graded["series"].where(graded["campaign"].str.startswith("outside:"), "all")], sort=False):
+        rows.append({"campaign": name, "series": series, "figures": CAMPAIGNS[name].figures, "runs": len(group),
                      "ok": int((group["status"] == "ok").sum()),
                      "table_7_2_pass": int(group["t72_pass"].sum()),
                      "steady_state_error_pass": int(group["sse_pass"].sum()),

@@ -21,6 +21,7 @@ import pandas as pd
 from harness.assess import criteria
 from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns
 from harness.assess.figures import campaign_figure, cstar_figure
+from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
 from harness.parallel import cores, map_forked, shares
 from harness.assess.grading import (
     disagreements,
@@ -31,6 +32,15 @@ from harness.assess.grading import (
     table_5_1_changes,
     window_dependent_verdicts,
 )
+
+
+SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's points (a controller with the parameters "
+                  "it sets), each cell its verdicts over the campaign's graded window (Table 7.2 against the steady "
+                  "state, steady-state error |e| <= 2 % against the demand, the civil requirements of 7.5, the "
+                  "MIL-F-8785C short-period level) and its rise time, overshoot and steady-state error against the "
+                  "demand (OS overshoot, SSE steady-state error; L1-L4 the level, 4 worse than Level 3). Green: "
+                  "every verdict passes at Level 1; red: the run failed or Table 7.2 fails; amber: otherwise (hover "
+                  "a cell for the reasons). scorecard.csv holds the same, one row per cell.")
 
 
 def plant_description(runs: CampaignRuns) -> str:
@@ -80,7 +90,7 @@ def _section(md: list, body: list, title: str, paragraphs: list[str], frame: pd.
     body += [f"<h2>{html.escape(title)}</h2>", *[f"<p>{html.escape(p)}</p>" for p in paragraphs]]
     if frame is not None:
         md += [markdown_table(frame, index=index) if len(frame) else empty, ""]
-        body += [frame.to_html(index=index, float_format="%.3g") if len(frame) else f"<p>{empty}</p>"]
+        body += [html_table(frame, index=index) if len(frame) else f"<p>{empty}</p>"]
 
 
 def file_stem(name: str) -> str:
@@ -89,19 +99,31 @@ def file_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "campaign"
 
 
+def display_cell(value) -> str:
+    """A table cell as the report shows it: numbers to three significant figures, '-' where nothing applies."""
+    if value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
 def markdown_table(frame: pd.DataFrame, index: bool = False) -> str:
     """A GitHub-style Markdown table (pandas' to_markdown needs an extra package)."""
     frame = frame.reset_index() if index else frame
-
-    def cell(value) -> str:
-        if isinstance(value, float):
-            return "-" if math.isnan(value) else f"{value:.4g}"
-        return "-" if value is None else str(value).replace("|", "/")
-
     header = "| " + " | ".join(str(c) for c in frame.columns) + " |"
     rule = "|" + "---|" * len(frame.columns)
-    rows = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    rows = ["| " + " | ".join(display_cell(v).replace("|", "/") for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join([header, rule, *rows])
+
+
+def html_table(frame: pd.DataFrame, index: bool = False) -> str:
+    """The same table in HTML (cells as ``display_cell`` shows them)."""
+    frame = frame.reset_index() if index else frame
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in frame.columns)
+    rows = "".join("<tr>" + "".join(f"<td>{html.escape(display_cell(v))}</td>" for v in row) + "</tr>"
+                   for row in frame.itertuples(index=False))
+    return f"<table><tr>{head}</tr>{rows}</table>"
 
 
 def _image_tag(path: Path) -> str:
@@ -154,9 +176,13 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
                              "window_s": "plateau (5 s)" if CAMPAIGNS[n].series[0].scenario.endswith("pulse")
                              else ("whole run" if CAMPAIGNS[n].window_s is None else f"{CAMPAIGNS[n].window_s:g}"),
                              "source": CAMPAIGNS[n].window_source} for n in names])
+    card = scorecard(graded)
+    files["scorecard"] = out / "scorecard.csv"
+    card.to_csv(files["scorecard"], index=False)
     md = [f"# B747 flight-control assessment ({backend_name} backend)", "",
           "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
           "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
+          "## Scorecard", "", SCORECARD_TEXT, "", markdown_table(scorecard_table(card)) if len(card) else "-", "",
           "## Summary", "", markdown_table(summary), "",
           "## Short-period level (1-4) per controller and point", "",
           "From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
@@ -166,13 +192,14 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
           "no boundary with a primary source was found (harness/criteria.py).", "",
           "## The thesis's claims against ours", "", markdown_table(claims), ""]
     body = [f"<h1>B747 flight-control assessment ({html.escape(backend_name)} backend)</h1>",
-            "<h2>Summary</h2>", summary.to_html(index=False),
+            "<h2>Scorecard</h2>", f"<p>{html.escape(SCORECARD_TEXT)}</p>", scorecard_html(card),
+            "<h2>Summary</h2>", html_table(summary),
             "<h2>Short-period level (1-4) per controller and point</h2>",
             "<p>From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
-            "Category C at approach, B elsewhere; 4 = worse than Level 3).</p>", levels.to_html(),
-            "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", bare.to_html(index=False),
+            "Category C at approach, B elsewhere; 4 = worse than Level 3).</p>", html_table(levels, index=True),
+            "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", html_table(bare),
             "<p>Dropback and C* are computed, not graded: no boundary with a primary source was found.</p>",
-            "<h2>The thesis's claims against ours</h2>", claims.to_html(index=False)]
+            "<h2>The thesis's claims against ours</h2>", html_table(claims)]
     _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
     _section(md, body, "Verdicts that depend on the window",
              ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from "
@@ -186,15 +213,15 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         md += ["## Where JSBSim and the native plant disagree", "",
                markdown_table(disagreement) if len(disagreement) else "Nowhere beyond the limits.", ""]
         body += ["<h2>Where JSBSim and the native plant disagree</h2>",
-                 disagreement.to_html(index=False) if len(disagreement) else "<p>Nowhere beyond the limits.</p>"]
+                 html_table(disagreement) if len(disagreement) else "<p>Nowhere beyond the limits.</p>"]
     for name in names:
         campaign = CAMPAIGNS[name]
         rows = graded[graded["campaign"] == name]
-        columns = [c for c in shown if c in rows.columns]
+        table = rows[[c for c in shown if c in rows.columns]].dropna(axis=1, how="all")  # no column of nothing
         md += [f"## {campaign.title}", "", f"Thesis Fig. {campaign.figures}.", "",
-               *[f"![{name}]({p.name})" for p in figures[name]], "", markdown_table(rows[columns]), ""]
+               *[f"![{name}]({p.name})" for p in figures[name]], "", markdown_table(table), ""]
         body += [f"<h2>{html.escape(campaign.title)}</h2>", f"<p>Thesis Fig. {html.escape(campaign.figures)}.</p>",
-                 *[_image_tag(p) for p in figures[name]], rows[columns].to_html(index=False, float_format="%.3g")]
+                 *[_image_tag(p) for p in figures[name]], html_table(table)]
     files["report_md"] = out / "report.md"
     files["report_md"].write_text("\n".join(md))
     files["index"] = out / "index.html"

@@ -1,0 +1,161 @@
+"""The scorecard: how good each controller is, where, on one screen.
+
+One row per series flown on the 1 deg/s q-step at all four of Table 7.3's points without turbulence (a
+series is a controller with its parameters: design point, gains), named by its controller and the
+parameters it sets away from their defaults; one column per point; the rows that meet every verdict at the
+fewest failed cells, then the most passed, first. A cell holds the three verdicts, each over the campaign's graded window
+(harness.assess.grading): Table 7.2 against the steady state, the steady-state error against the demand
+(|e| <= 2 %), the civil requirements (7.5), and the MIL-F-8785C short-period level of the fitted
+equivalent system; then the rise time, overshoot and steady-state error against the demand. A series
+flown by several campaigns is scored from the first that flies it (its numbers are the same in each).
+The cell's grade: ``pass`` when every verdict passes and the level is 1, ``fail`` when the run did not
+end ``ok`` or Table 7.2 fails, ``mixed`` otherwise. Each row ends with one sentence saying where the
+series passes and where it fails, generated from the verdicts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from harness.assess.campaigns import CAMPAIGNS, FOUR_POINTS
+
+VERDICTS = (("t72_pass", "Table 7.2"), ("sse_pass", "steady-state error"), ("civil_pass", "civil"))
+SHORT = {"t72_pass": "T7.2", "sse_pass": "SSE", "civil_pass": "civil"}  # the cells' labels
+
+
+def series_name(controller: str, params: tuple) -> str:
+    """A series as a reader names it: the controller and the parameters it sets (``ndi-pi, design point
+    climb``); an outside controller by its class (``LQRPitchRate (outside)``)."""
+    outside = ":" in controller or "/" in controller
+    name = f"{controller.rsplit(':', 1)[-1]} (outside)" if outside else controller
+    return ", ".join([name, *(f"{k.replace('_', ' ')} {v}" for k, v in params)])
+
+
+def _set_params(controller: str, params: tuple) -> tuple:
+    """The parameters a series sets away from the controller's defaults."""
+    from controllers import BUILTIN_CONTROLLERS
+
+    declared = BUILTIN_CONTROLLERS[controller].parameters if controller in BUILTIN_CONTROLLERS else {}
+    return tuple((k, v) for k, v in params if k not in declared or declared[k].default != v)
+
+
+def scorecard(graded: pd.DataFrame) -> pd.DataFrame:
+    """One row per scored series and point: the series' name, the point, the verdicts, the level, the key
+    figures and the cell's grade (module docstring), the best series first."""
+    rows, seen = [], set()
+    by_row = {(r["campaign"], r["series"], r["point"]): r for r in graded.to_dict("records")}
+    for name in dict.fromkeys(graded["campaign"]):
+        for series in CAMPAIGNS[name].series:
+            key = (series.controller, _set_params(series.controller, series.params))
+            if series.scenario != "q-step" or series.turbulence or key in seen:
+                continue
+            cells = [by_row[(name, series.label, p)] for p in FOUR_POINTS if (name, series.label, p) in by_row]
+            if len(cells) < len(FOUR_POINTS):
+                continue
+            seen.add(key)
+            for cell in cells:
+                rows.append({"series": series_name(*key), "campaign": name, "point": cell["point"],
+                             "status": cell["status"], **{column: bool(cell[column]) for column, _ in VERDICTS},
+                             "short_period_level": _level(cell.get("short_period_level")),
+                             "rise_time_s": cell["rise_time_s"], "overshoot_pct": cell["overshoot_pct"],
+                             "steady_state_error_pct": cell["steady_state_error_pct"],
+                             "reasons": "; ".join(str(cell[f"{c.split('_')[0]}_reason"]) for c, _ in VERDICTS
+                                                  if not cell[c] and isinstance(cell[f"{c.split('_')[0]}_reason"], str)),
+                             "grade": _grade(cell)})
+    card = pd.DataFrame(rows)
+    if card.empty:
+        return card
+    score = card.groupby("series", sort=False)["grade"].agg(lambda g: ((g == "fail").sum(), -(g == "pass").sum()))
+    order = {name: rank for rank, name in enumerate(sorted(score.index, key=lambda n: score[n]))}
+    return card.sort_values("series", key=lambda s: s.map(order), kind="stable").reset_index(drop=True)
+
+
+def _level(value) -> int | None:
+    return None if value is None or (isinstance(value, float) and math.isnan(value)) else int(value)
+
+
+def _grade(cell: dict) -> str:
+    if cell["status"] != "ok" or not cell["t72_pass"]:
+        return "fail"
+    if all(cell[c] for c, _ in VERDICTS) and _level(cell.get("short_period_level")) == 1:
+        return "pass"
+    return "mixed"
+
+
+def verdict_lines(card: pd.DataFrame) -> dict[str, str]:
+    """One sentence per series: where it meets every verdict, and what it misses where (points that miss
+    the same verdicts named together)."""
+    lines = {}
+    for name, rows in card.groupby("series", sort=False):
+        passing = list(rows.loc[rows["grade"] == "pass", "point"])
+        missed: dict[str, list[str]] = {}
+        for _, row in rows[rows["grade"] != "pass"].iterrows():
+            what = [label for column, label in VERDICTS if not row[column]]
+            if row["status"] != "ok":
+                what.insert(0, row["status"])
+            if row["short_period_level"] not in (1, None):
+                what.append(f"Level {row['short_period_level']}")
+            missed.setdefault(", ".join(what) or "level not graded", []).append(row["point"])
+        text = f"meets every verdict at {', '.join(passing)}" if passing else "meets every verdict at no point"
+        if missed:
+            text += "; misses " + "; ".join(f"{what} at {', '.join(points)}" for what, points in missed.items())
+        lines[name] = text + "."
+    return lines
+
+
+def _figures(row) -> str:
+    def number(value, unit):
+        return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.3g}{unit}"
+
+    return (f"rise {number(row['rise_time_s'], ' s')}, OS {number(row['overshoot_pct'], ' %')}, "
+            f"SSE {number(row['steady_state_error_pct'], ' %')}")
+
+
+def _verdicts(row) -> str:
+    marks = [f"{SHORT[column]} {'✓' if row[column] else '✗'}" for column, _ in VERDICTS]
+    level = row["short_period_level"]
+    return " ".join([*marks, f"L{level}" if level is not None else "L-"])
+
+
+def scorecard_table(card: pd.DataFrame) -> pd.DataFrame:
+    """The scorecard as text, series x point, each cell its verdicts and figures, plus the verdict line."""
+    if card.empty:
+        return pd.DataFrame()
+    points = [p for p in FOUR_POINTS if p in set(card["point"])]
+    lines = verdict_lines(card)
+    table = []
+    for name, rows in card.groupby("series", sort=False):
+        cells = {row["point"]: f"{_verdicts(row)}; {_figures(row)}" for _, row in rows.iterrows()}
+        table.append({"series": name, **{p: cells.get(p, "-") for p in points}, "where": lines[name]})
+    return pd.DataFrame(table)
+
+
+_COLOURS = {"pass": "#d9f2d9", "mixed": "#fff2cc", "fail": "#f8d7da"}
+
+
+def scorecard_html(card: pd.DataFrame) -> str:
+    """The scorecard as an HTML table, each cell coloured by its grade (green pass, amber mixed, red fail)."""
+    import html
+
+    if card.empty:
+        return "<p>No series flies the q-step at the four points.</p>"
+    points = [p for p in FOUR_POINTS if p in set(card["point"])]
+    lines = verdict_lines(card)
+    head = "".join(f"<th>{html.escape(p)}</th>" for p in ["series", *points, "where it passes and fails"])
+    body = []
+    for name, rows in card.groupby("series", sort=False):
+        by_point = {row["point"]: row for _, row in rows.iterrows()}
+        cells = []
+        for point in points:
+            row = by_point.get(point)
+            if row is None:
+                cells.append("<td>-</td>")
+                continue
+            title = html.escape(row["reasons"]) if row["reasons"] else ""
+            cells.append(f"<td style='background:{_COLOURS[row['grade']]}' title='{title}'>"
+                         f"<b>{html.escape(_verdicts(row))}</b><br>{html.escape(_figures(row))}</td>")
+        body.append(f"<tr><th style='text-align:left'>{html.escape(name)}</th>{''.join(cells)}"
+                    f"<td>{html.escape(lines[name])}</td></tr>")
+    return f"<table class='scorecard'><tr>{head}</tr>{''.join(body)}</table>"
