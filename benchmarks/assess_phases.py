@@ -47,7 +47,7 @@ def phases() -> dict[str, float]:
         claims = thesis_claims(graded, runs)
         figures["claims_s"] = time.perf_counter() - start
         start = time.perf_counter()
-        drawn = report.draw_figures(names, runs, out)
+        drawn = report.draw_figures(names, runs, out, graded)
         figures["figures_s"] = time.perf_counter() - start
         start = time.perf_counter()
         report.write_report(out, "native", names, graded, runs, claims, None, drawn)

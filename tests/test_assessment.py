@@ -26,8 +26,10 @@ def test_report_files(report):
                  *(f"{c}.png" for c in REDUCED), "do-disturbance_disturbance_estimate_rad_s2.png"):
         assert (report / name).stat().st_size > 100, name
     page = (report / "index.html").read_text()
-    # self-contained: one figure per campaign, the disturbance figure and the best-of-each C* figure
-    assert page.count("data:image/png;base64,") == len(REDUCED) + 2
+    # self-contained: one figure per campaign, the disturbance figure, the best-of-each C* figure and the
+    # scorecard's two handling-quality charts (Categories B and C)
+    assert page.count("data:image/png;base64,") == len(REDUCED) + 2 + 2
+    assert (report / "handling_qualities_category_B.png").is_file() and (report / "handling_qualities_category_C.png").is_file()
     assert "<table" in page and "http" not in page.split("<body>")[1][:200]
 
 
@@ -130,6 +132,9 @@ def test_the_report_opens_on_the_scorecard_with_every_four_point_series(report):
     assert sorted(set(card["series"])) == ["do-smc", "do-smc-p", "ndi-pi", "smc-pi"]
     assert (card.groupby("series").size() == 4).all()
     assert not any(":" in p.name for p in report.iterdir())
+    from PIL import Image  # matplotlib's own dependency
+
+    assert min(Image.open(p).size[0] for p in report.glob("*.png")) >= 1000
 
 
 def _graded_cell(series, point, t72=True, sse=True, civil=True, level=1, status="ok"):

@@ -66,6 +66,7 @@ class Campaign:
     # over their plateau whatever this says
     window_s: float | None = STEP_WINDOW_S
     window_source: str = "not stated by the thesis; 10 s matches its 9.6.1 steady-state errors"
+    small_multiples: str | None = None  # a series parameter whose values get a row of panels each
 
 
 def graded_window_s(campaign: Campaign, scenario, duration_s: float) -> tuple[float, float]:
@@ -99,7 +100,7 @@ CAMPAIGNS: dict[str, Campaign] = {c.name: c for c in (
              tuple(_s(k.upper(), f"ndi-{k}", "q-step", ["cruise"], reference_model=1.0) for k in DESIRED_DYNAMICS)),
     Campaign("ndi-design-points", "7.10-7.13", "NDI: 4 desired dynamics x 4 design points x 4 test points",
              tuple(_s(f"{k.upper()} designed at {d}", f"ndi-{k}", "q-step", FOUR_POINTS, design_point=d)
-                   for d in FOUR_POINTS for k in DESIRED_DYNAMICS)),
+                   for d in FOUR_POINTS for k in DESIRED_DYNAMICS), small_multiples="design_point"),
     Campaign("ndi-lateral", "7.14, 7.15", "Lateral NDI at cruise: p and r steps",
              tuple(_s(f"{k.upper()} {axis}", f"ndi-lateral-{k}", f"{axis}-step", ["cruise"])
                    for axis in ("p", "r") for k in DESIRED_DYNAMICS)),

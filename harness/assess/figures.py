@@ -16,54 +16,87 @@ from harness.scenarios import scenario_by_name
 DEG = math.pi / 180.0
 
 
+def _panels(campaign) -> list[tuple[str, str, object]]:
+    """(point, scenario, value of the campaign's ``small_multiples`` parameter) of each panel, in the
+    campaign's order: one per point, per tracked signal where the series track more than one (ndi-lateral's
+    p- and r-steps), and per value of that parameter (ndi-design-points: design point x test point)."""
+    return list(dict.fromkeys((p, s.scenario, dict(s.params).get(campaign.small_multiples))
+                              for s in campaign.series for p in s.points))
+
+
+def _axis_label(column: str) -> str:
+    for suffix, unit in (("_rad_s2", "rad/s^2"), ("_rad_s", "deg/s"), ("_rad", "deg")):
+        if column.endswith(suffix):
+            return f"{column.removesuffix(suffix)} ({unit})"
+    return column
+
+
+def _scale(column: str) -> float:
+    return 1 / DEG if column.endswith(("_rad_s", "_rad")) and not column.endswith("_rad_s2") else 1.0
+
+
 def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: str | None = None,
                     truth_column: str | None = None) -> Path:
-    """One panel per flight point: every series' graded signal (or ``signal_column``), the command
-    dashed, the Table 7.2 overshoot limit and the 5 % band of step commands drawn."""
+    """One panel per flight point (and tracked signal): every series' graded signal (or ``signal_column``)
+    in the units a person reads, the command dashed, the 5 % band of a step command and, on a pitch-rate
+    step, the Table 7.2 overshoot limit; the legend beside the panels. At 150 dpi, at least 1,000 px wide."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     campaign = CAMPAIGNS[name]
-    points = list(dict.fromkeys(p for s in campaign.series for p in s.points))
-    columns = min(len(points), 2) if len(points) <= 4 else 3
-    rows = -(-len(points) // columns)
-    fig, axes = plt.subplots(rows, columns, figsize=(6.5 * columns, 3.6 * rows), squeeze=False)
-    for ax, point_name in zip(axes.flat, points):
-        for series in campaign.series:
-            if point_name not in series.points:
-                continue
-            result = runs.results[series.key()][series.points.index(point_name)]
-            d = result.data
-            tracking = scenario_by_name(series.scenario).tracking
-            column = signal_column or tracking.signal
-            scale = 1 / DEG if column.endswith("_rad_s") else 1.0
-            (line,) = ax.plot(d["time_s"], d[column] * scale, label=series.label, linewidth=1.2)
+    panels = _panels(campaign)
+    points = list(dict.fromkeys(p for p, _, _ in panels))
+    if campaign.small_multiples:  # one row per value, one column per point
+        columns, rows = len(points), len(panels) // len(points)
+        panels = sorted(panels, key=lambda panel: (panels.index(next(x for x in panels if x[2] == panel[2])),
+                                                   points.index(panel[0])))
+    else:
+        columns = min(len(panels), 2) if len(panels) <= 4 else 3
+        rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(max(5.2 * columns, 7.0) + 2.6, 3.3 * rows + 0.8), squeeze=False)
+    for ax, (point_name, scenario_name, value) in zip(axes.flat, panels):
+        scenario = scenario_by_name(scenario_name)
+        column = signal_column or scenario.tracking.signal
+        scale = _scale(column)
+        members = [s for s in campaign.series if s.scenario == scenario_name and point_name in s.points
+                   and dict(s.params).get(campaign.small_multiples) == value]
+        for series in members:
+            d = runs.results[series.key()][series.points.index(point_name)].data
+            label = series.label.split(" designed at ")[0] if campaign.small_multiples else series.label
+            (line,) = ax.plot(d["time_s"], d[column] * scale, label=label, linewidth=1.2)
             if truth_column:
                 ax.plot(d["time_s"], d[truth_column] * scale, ":", color=line.get_color(), label=f"{series.label} (true)")
-        first = campaign.series[0]
-        d = runs.results[first.key()][first.points.index(point_name) if point_name in first.points else 0].data
+        first = members[0]
+        d = runs.results[first.key()][first.points.index(point_name)].data
         if signal_column is None:
-            command = scenario_by_name(first.scenario).tracking.command
-            ax.plot(d["time_s"], d[command] / DEG, "k--", linewidth=1.0, label="command")
-            if first.scenario.endswith("step"):
-                amplitude = scenario_by_name(first.scenario).amplitude_rad() / DEG
-                ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_ss_pct"] / 100), color="tab:red",
-                           linestyle=":", linewidth=0.8, label="Table 7.2 overshoot (on the demand)")
-                for band in (0.95, 1.05):
-                    ax.axhline(amplitude * band, color="grey", linestyle=":", linewidth=0.6)
-        ax.set_title(point_name)
+            ax.plot(d["time_s"], d[scenario.tracking.command] / DEG, "k--", linewidth=1.0, label="command")
+            if scenario.shape == "step":
+                amplitude = scenario.amplitude_rad() / DEG
+                ax.axhspan(amplitude * 0.95, amplitude * 1.05, color="grey", alpha=0.15, label="5 % band")
+                if scenario_name == "q-step":
+                    ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_ss_pct"] / 100), color="tab:red",
+                               linestyle=":", linewidth=0.8, label="Table 7.2 overshoot (on the demand)")
+        title = point_name if len({s for _, s, _ in panels}) == 1 else f"{point_name}, {scenario_name}"
+        if campaign.small_multiples:
+            title = f"{campaign.small_multiples.replace('_', ' ')} {value}: flown at {point_name}"
+        ax.set_title(title, fontsize="medium")
         ax.set_xlabel("time (s)")
-        label = signal_column or scenario_by_name(campaign.series[0].scenario).tracking.signal
-        ax.set_ylabel(label.replace("_rad_s2", " (rad/s^2)").replace("_rad_s", " (deg/s)"))
+        ax.set_ylabel(_axis_label(column))
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="x-small", ncol=2)
-    for ax in list(axes.flat)[len(points):]:
+    for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
-    fig.suptitle(f"{campaign.title} (thesis Fig. {campaign.figures})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    handles = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    fig.legend(list(handles.values()), list(handles), loc="upper right", fontsize="x-small", frameon=False)
+    fig.suptitle("\n".join(textwrap.wrap(f"{campaign.title} (thesis Fig. {campaign.figures})", 110)), fontsize="medium")
+    fig.tight_layout(rect=(0, 0, 1 - 2.5 / fig.get_figwidth(), 1))
+    fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
 
@@ -96,8 +129,56 @@ def cstar_figure(runs: CampaignRuns, campaign_name: str, path: Path) -> Path:
         ax.set_ylabel("C* change (g)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="x-small")
-    fig.suptitle(f"C* = n_z,pilot + (400 / g) q for {campaign.title} (not graded: no sourced envelope)")
+    fig.suptitle(f"C* = n_z,pilot + (400 / g) q for {campaign.title} (not graded: no sourced envelope)",
+                 fontsize="medium")
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+LEVEL_COLOURS = ("#b7e4b7", "#fff0a8", "#ffc9a0", "#f4a6a6")  # Levels 1, 2, 3 and worse
+
+
+def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str], path: Path) -> Path:
+    """CAP against short-period damping with MIL-F-8785C's Level 1, 2, 3 regions of ``category`` (Class III)
+    shaded, and every scorecard series at ``points`` as a marker (one marker per series, the point's initial
+    beside it). The regions are the graded criteria themselves (criteria.short_period_level) evaluated on the
+    chart's grid, at the first point's n/alpha where the category sets floors on n/alpha and omega_sp."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    from harness.assess.grading import n_alpha_at
+    from harness.flight_points import parse_point
+
+    n_alpha = n_alpha_at(parse_point(points[0]))
+    zeta, cap = np.meshgrid(np.geomspace(0.03, 8.0, 300), np.geomspace(3e-4, 50.0, 300))
+    levels = np.vectorize(lambda z, c: criteria.short_period_level(z, math.sqrt(c * n_alpha), n_alpha, category))(zeta, cap)
+    fig, ax = plt.subplots(figsize=(11, 6.5))
+    ax.pcolormesh(zeta, cap, levels, cmap=ListedColormap(LEVEL_COLOURS), norm=BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4),
+                  shading="auto")
+    shown = card[card["point"].isin(points) & card["loes_zeta"].notna()]
+    markers = "osD^v<>pPX*h"
+    for i, (name, rows) in enumerate(shown.groupby("series", sort=False)):
+        (dots,) = ax.plot(rows["loes_zeta"], rows["loes_cap_1_s2"], markers[i % len(markers)], markersize=7,
+                          markeredgecolor="black", label=name, color=plt.cm.tab20(i % 20))
+        for _, row in rows.iterrows():
+            ax.annotate(row["point"][:2], (row["loes_zeta"], row["loes_cap_1_s2"]), textcoords="offset points",
+                        xytext=(5, 3), fontsize=7)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("short-period damping ratio of the fitted equivalent system")
+    ax.set_ylabel("CAP = omega_sp^2 / (n/alpha) (1/s^2)")
+    ax.set_title(f"MIL-F-8785C Class III, Category {category}: {', '.join(points)} (n/alpha {n_alpha:.3g} g/rad)")
+    regions = [Patch(color=c, label=label) for c, label in zip(LEVEL_COLOURS, ("Level 1", "Level 2", "Level 3", "worse"))]
+    first = ax.legend(handles=regions, loc="upper left", fontsize="small", title="region")
+    ax.add_artist(first)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small", title="series (point: cl, cr, de, ap)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
     plt.close(fig)
     return path

@@ -20,7 +20,7 @@ import pandas as pd
 
 from harness.assess import criteria
 from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns
-from harness.assess.figures import campaign_figure, cstar_figure
+from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart
 from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
 from harness.parallel import cores, map_forked, shares
 from harness.assess.grading import (
@@ -41,6 +41,11 @@ SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's point
                   "demand (OS overshoot, SSE steady-state error; L1-L4 the level, 4 worse than Level 3). Green: "
                   "every verdict passes at Level 1; red: the run failed or Table 7.2 fails; amber: otherwise (hover "
                   "a cell for the reasons). scorecard.csv holds the same, one row per cell.")
+
+
+HQ_TEXT = ("Handling-quality windows: each series' equivalent-system damping and CAP at the points of a flight-phase "
+           "category, on MIL-F-8785C's Level 1-3 regions for Class III (Category B: climb, cruise, descent; C: "
+           "approach), the regions drawn from the graded criteria themselves.")
 
 
 def plant_description(runs: CampaignRuns) -> str:
@@ -131,9 +136,18 @@ def _image_tag(path: Path) -> str:
     return f'<img alt="{html.escape(path.stem)}" src="data:image/png;base64,{data}" style="max-width:100%">'
 
 
-def draw_figures(names, runs: CampaignRuns, out: Path) -> dict[str, list[Path]]:
-    """Every campaign's figures (its own, its extra signal's, C* for best-of-each), drawn on every core."""
+HQ_CHARTS = {"B": ["climb", "cruise", "descent"], "C": ["approach"]}  # category -> Table 7.3's points in it
+
+
+def draw_figures(names, runs: CampaignRuns, out: Path, graded: pd.DataFrame | None = None) -> dict[str, list[Path]]:
+    """Every campaign's figures (its own, its extra signal's, C* for best-of-each) and, from ``graded``, the
+    scorecard's handling-quality charts (under the key "scorecard"), drawn on every core."""
     jobs = []  # (campaign, drawing)
+    card = scorecard(graded) if graded is not None else pd.DataFrame()
+    for category, points in HQ_CHARTS.items():
+        if not card.empty and card["point"].isin(points).any():
+            jobs.append(("scorecard", lambda category=category, points=points: handling_qualities_chart(
+                card, category, points, out / f"handling_qualities_category_{category}.png")))
     for name in names:
         campaign, stem = CAMPAIGNS[name], file_stem(name)
         jobs.append((name, lambda name=name, stem=stem: campaign_figure(name, runs, out / f"{stem}.png")))
@@ -143,7 +157,7 @@ def draw_figures(names, runs: CampaignRuns, out: Path) -> dict[str, list[Path]]:
         if name == "best-of-each":
             jobs.append((name, lambda name=name, stem=stem: cstar_figure(runs, name, out / f"{stem}_cstar.png")))
     drawn = map_forked(lambda share: [draw() for _, draw in share], shares(jobs, cores()))
-    figures: dict[str, list[Path]] = {name: [] for name in names}
+    figures: dict[str, list[Path]] = {name: [] for name in ["scorecard", *names]}
     for (name, _), path in zip(jobs, (path for share in drawn for path in share)):
         figures[name].append(path)
     return figures
@@ -165,7 +179,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     if disagreement is not None:
         files["disagreements"] = out / "disagreements.csv"
         disagreement.to_csv(files["disagreements"], index=False)
-    figures = draw_figures(names, runs, out) if figures is None else figures
+    figures = draw_figures(names, runs, out, graded) if figures is None else figures
     summary = summary_table(graded)
     shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
              "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",
@@ -183,6 +197,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
           "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
           "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
           "## Scorecard", "", SCORECARD_TEXT, "", markdown_table(scorecard_table(card)) if len(card) else "-", "",
+          HQ_TEXT, "", *[f"![handling qualities]({p.name})" for p in figures.get("scorecard", [])], "",
           "## Summary", "", markdown_table(summary), "",
           "## Short-period level (1-4) per controller and point", "",
           "From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
@@ -193,6 +208,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
           "## The thesis's claims against ours", "", markdown_table(claims), ""]
     body = [f"<h1>B747 flight-control assessment ({html.escape(backend_name)} backend)</h1>",
             "<h2>Scorecard</h2>", f"<p>{html.escape(SCORECARD_TEXT)}</p>", scorecard_html(card),
+            f"<p>{html.escape(HQ_TEXT)}</p>", *[_image_tag(p) for p in figures.get("scorecard", [])],
             "<h2>Summary</h2>", html_table(summary),
             "<h2>Short-period level (1-4) per controller and point</h2>",
             "<p>From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "

@@ -61,6 +61,8 @@ def scorecard(graded: pd.DataFrame) -> pd.DataFrame:
                              "short_period_level": _level(cell.get("short_period_level")),
                              "rise_time_s": cell["rise_time_s"], "overshoot_pct": cell["overshoot_pct"],
                              "steady_state_error_pct": cell["steady_state_error_pct"],
+                             "loes_zeta": cell.get("loes_zeta"), "loes_cap_1_s2": cell.get("loes_cap_1_s2"),
+                             "category": cell.get("category"),
                              "reasons": "; ".join(str(cell[f"{c.split('_')[0]}_reason"]) for c, _ in VERDICTS
                                                   if not cell[c] and isinstance(cell[f"{c.split('_')[0]}_reason"], str)),
                              "grade": _grade(cell)})
