@@ -160,3 +160,35 @@ def test_scorecard_grades_each_cell_and_says_where_a_law_passes():
     assert lines["do-smc-p"] == "meets every verdict at climb, cruise, descent, approach."
     assert lines["do-smc"] == ("meets every verdict at cruise; misses Level 2 at climb; Table 7.2 at descent; "
                                "civil at approach.")
+
+
+BROWSER_CHECK = """<script>
+window.addEventListener('load', () => {
+  const card = document.querySelector('table.scorecard');
+  const images = [...document.images];
+  document.body.setAttribute('data-check', JSON.stringify({
+    top: card ? card.getBoundingClientRect().top : null, screen: window.innerHeight, images: images.length,
+    decoded: images.filter(i => i.complete && i.naturalWidth > 0).length}));
+});
+</script>"""
+
+
+def test_the_report_in_a_real_browser_decodes_every_image_and_shows_the_scorecard_first(report, tmp_path):
+    import html
+    import json
+    import shutil
+    import subprocess
+
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser is None:
+        pytest.skip("chromium is not installed here (.ci/run installs Debian's chromium where apt can)")
+    page = tmp_path / "index.html"
+    page.write_text((report / "index.html").read_text().replace("</body>", BROWSER_CHECK + "</body>"))
+    done = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--window-size=1400,900",
+                           "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
+                          capture_output=True, text=True, timeout=120)
+    found = re.search(r'data-check="([^"]*)"', done.stdout)
+    assert found, done.stderr[-500:]
+    check = json.loads(html.unescape(found.group(1)))
+    assert check["images"] == check["decoded"] == len(list(report.glob("*.png")))
+    assert check["top"] is not None and 0 <= check["top"] < check["screen"]  # the scorecard on the first screen
