@@ -66,8 +66,18 @@ def plot_result(result: Result, path: Path) -> Path:
     return path
 
 
+def _in_units(name: str) -> tuple[str, str, float]:
+    """A signal's label, unit and scale to the units a person reads (rad -> deg, rad/s -> deg/s)."""
+    for suffix, unit, scale in (("_rad_s", "deg/s", _DEG), ("_rad", "deg", _DEG), ("_fps", "ft/s", 1.0),
+                                ("_ft", "ft", 1.0), ("_g", "g", 1.0)):
+        if name.endswith(suffix):
+            return name.removesuffix(suffix), unit, scale
+    return name, "", 1.0
+
+
 def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> Path:
-    """One panel per compared signal: native solid, JSBSim dashed, and their difference (right axis)."""
+    """One panel per compared signal, in degrees, deg/s, ft/s or ft: native solid, JSBSim dashed, and their
+    difference (right axis, red)."""
     from harness.jsbsim.crosscheck import SURFACE_SIGNALS, aligned
 
     signals = list(case["signals"])
@@ -80,21 +90,28 @@ def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> P
         x_native, x_jsbsim = aligned(native.data[name].to_numpy(), jsbsim.data[name].to_numpy(),
                                      name not in SURFACE_SIGNALS)
         times = t[: len(x_native)]
-        ax.plot(times, x_native, label="native")
-        ax.plot(times, x_jsbsim, "--", label="JSBSim")
+        label, unit, scale = _in_units(name)
+        ax.plot(times, x_native * scale, label="native")
+        ax.plot(times, x_jsbsim * scale, "--", label="JSBSim")
         twin = ax.twinx()
-        twin.plot(times, x_jsbsim - x_native, color="tab:red", linewidth=0.8)
+        twin.plot(times, (x_jsbsim - x_native) * scale, color="tab:red", linewidth=0.8)
         twin.tick_params(axis="y", colors="tab:red", labelsize="x-small")
         verdict = case["signals"][name]
-        ax.set_title(f"{name}: {verdict['pct_diff']:.2f}% (tol {verdict['tolerance_pct']:g}%)"
-                     f"{'' if verdict['pass'] else ' FAIL'}", fontsize="small")
+        ax.set_title(f"{label} ({unit}): {verdict['pct_diff']:.2f} % (tol {verdict['tolerance_pct']:g} %)"
+                     f"{'' if verdict['pass'] else ' FAIL'}" if unit else
+                     f"{label}: {verdict['pct_diff']:.2f} % (tol {verdict['tolerance_pct']:g} %)", fontsize="small")
         ax.tick_params(labelsize="x-small")
         ax.grid(True, alpha=0.3)
     for ax in list(axes.flat)[len(signals):]:
         ax.set_visible(False)
+    grid = np.atleast_2d(axes)
+    for column in range(grid.shape[1]):  # the lowest panel of each column carries the time axis
+        lowest = [ax for ax in grid[:, column] if ax.get_visible()][-1]
+        lowest.set_xlabel("time (s)")
+        lowest.xaxis.set_tick_params(labelbottom=True)
     axes.flat[0].legend(fontsize="x-small")
     fig.suptitle(f"{case['scenario']} at {case['point']}: change from the initial value; red: JSBSim - native")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=150)
     plt.close(fig)
     return path

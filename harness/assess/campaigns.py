@@ -305,6 +305,20 @@ def _run_batch(batch: list[Series], make_backend: Callable, seed: int) -> list[l
     return [by_series[series.key()] for series in batch]
 
 
+PHASES_AFTER_RUNS = 2  # what the progress bar counts after the series: grading, then figures and the report
+
+
+def _batch_label(batch: list[Series]) -> str:
+    """What a finished batch flew, for the progress bar: controller, design point and points."""
+    def one(series: Series) -> str:
+        design = dict(series.params).get("design_point")
+        return f"{series.controller}{f' (designed at {design})' if design else ''} at {', '.join(series.points)}"
+
+    if len(batch) == 1:
+        return one(batch[0])
+    return f"{one(batch[0])} and {len(batch) - 1} more series, {sum(len(s.points) for s in batch)} cases in lockstep"
+
+
 def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callable | None = None) -> CampaignRuns:
     """Run every distinct series of the named campaigns, in lockstep batches (``_batches``), each case's
     numbers those of its series run alone; ``progress(done, total, label)`` after each batch."""
@@ -323,8 +337,7 @@ def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callab
             runs.results[series.key()] = series_results
         done += len(batch)
         if progress is not None:
-            label = f"{batch[0].controller} {batch[0].scenario}" if len(batch) == 1 else f"{len(batch)} series in one batch"
-            progress(done, len(unique), label)
+            progress(done, len(unique) + PHASES_AFTER_RUNS, _batch_label(batch))
 
     map_forked(lambda batch: _run_batch(batch, make_backend, seed), batches, on_answer=answered)
     runs.results = {key: runs.results[key] for key in unique}  # in the campaigns' order

@@ -19,7 +19,7 @@ from typing import Callable
 import pandas as pd
 
 from harness.assess import criteria
-from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns
+from harness.assess.campaigns import CAMPAIGNS, PHASES_AFTER_RUNS, CampaignRuns, run_campaigns
 from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart
 from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
 from harness.parallel import cores, map_forked, shares
@@ -183,7 +183,8 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     summary = summary_table(graded)
     shown = ["series", "point", "status", "window_s", "rise_time_s", "settling_time_5pct_s", "overshoot_pct",
              "steady_state_error_pct", "control_activity_pct", "final_value_ratio", "t72_pass", "t72_reason",
-             "sse_pass", "civil_pass", "long_steady_state_error_pct", "long_t72_pass", "short_period_level",
+             "sse_pass", "civil_pass", "civil_control_activity", "civil_reason", "long_steady_state_error_pct",
+             "long_t72_pass", "short_period_level",
              "q_m_over_q_s", "db_over_q_s_s"]
     plant = plant_description(runs)
     windows = pd.DataFrame([{"campaign": n, "figures": CAMPAIGNS[n].figures,
@@ -242,8 +243,9 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     files["report_md"].write_text("\n".join(md))
     files["index"] = out / "index.html"
     files["index"].write_text("<!DOCTYPE html><html><head><meta charset='utf-8'><title>B747 assessment</title>"
-                              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;"
-                              "font-size:80%}td,th{border:1px solid #ccc;padding:2px 6px}</style></head><body>"
+                              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;font-size:80%;"
+                              "display:block;max-width:100%;overflow-x:auto}td,th{border:1px solid #ccc;padding:2px 6px}"
+                              "img{display:block}</style></head><body>"
                               + "\n".join(body) + "</body></html>")
     return files
 
@@ -254,11 +256,18 @@ def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: in
     from harness.assess.claims import thesis_claims
 
     runs = run_campaigns(names, make_backend, seed, progress)
+    series = len(runs.results)
+    if progress is not None:
+        progress(series, series + PHASES_AFTER_RUNS, "grading every response (equivalent-system fits on every core)")
     graded = grade(names, runs)
     disagreement = None
     if native_backend is not None:
         native_runs = run_campaigns(names, native_backend, seed, progress)
         disagreement = disagreements(graded, grade(names, native_runs))
     claims = thesis_claims(graded, runs)
+    if progress is not None:
+        progress(series + 1, series + PHASES_AFTER_RUNS, "drawing the figures and writing the report")
     files = write_report(out, backend_name, names, graded, runs, claims, disagreement)
+    if progress is not None:
+        progress(series + PHASES_AFTER_RUNS, series + PHASES_AFTER_RUNS, f"report in {out}")
     return {"files": files, "graded": graded, "claims": claims, "summary": summary_table(graded)}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.cli.common import check_seed, progress
+from harness.cli.common import check_seed, progress_bar
 from harness.errors import HarnessError
 
 
@@ -30,7 +30,7 @@ def cmd_assess(args) -> int:
     def jsbsim(turbulent: bool, seed: int):
         return make_backend("jsbsim", dt_s=args.dt_s, turbulence="moderate" if turbulent else None, seed=seed)
 
-    show_progress = None if args.quiet else progress
+    show_progress = None if args.quiet else progress_bar()
     if args.backend == "native":
         report = assess(names, native, "native", Path(args.out), args.seed, show_progress)
     else:

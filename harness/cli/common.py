@@ -58,7 +58,18 @@ def check_seed(seed: int) -> None:
         raise HarnessError(f"--seed {seed} is not accepted; give a whole number from 0 to {2**32 - 1}.")
 
 
-def progress(done: int, total: int, label: str) -> None:
+def progress_bar():
+    """The assessment's progress callback: steps done of total, what is running and the time left
+    (from the pace so far)."""
+    import time
+
     from harness.progress import show
 
-    show(done, total, f"series  {label[:40]:<40}")
+    start = time.monotonic()
+
+    def progress(done: int, total: int, label: str) -> None:
+        elapsed = time.monotonic() - start
+        left = f"{elapsed / done * (total - done):4.0f} s left" if 0 < done < total else f"{elapsed:4.0f} s"
+        show(done, total, f"{left}  {label[:90]:<90}")
+
+    return progress
