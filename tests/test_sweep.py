@@ -224,3 +224,23 @@ def test_a_gain_grid_runs_in_one_unit_with_the_numbers_of_each_value_alone():
             (alone,) = run_unit([case])[0]
             assert record["status"] == alone["status"] == "ok"
             assert {k: record[k] for k in METRIC_KEYS} == {k: alone[k] for k in METRIC_KEYS}
+
+
+def test_sweep_summaries_give_percentiles_worst_cases_and_readable_maps(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["sweep", str(write_spec(tmp_path)), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    results = pd.read_parquet(out / "results.parquet")
+    summary = pd.read_csv(out / "summary.csv")
+    for _, row in summary.iterrows():
+        cases = results[(results["params"] == row["params"])]
+        for q in (5, 95):  # numpy's percentiles of the cases, computed here independently
+            assert row[f"p{q}_overshoot_pct"] == pytest.approx(np.nanpercentile(cases["overshoot_pct"], q))
+        assert row["median_overshoot_pct"] == pytest.approx(np.nanmedian(cases["overshoot_pct"]))
+    worst = pd.read_csv(out / "worst_cases.csv")
+    assert len(worst) == 2 * 5  # two gains x five points
+    for _, row in worst.iterrows():
+        cases = results[(results["params"] == row["params"]) & (results["point"] == row["point"])]
+        assert row["worst_overshoot_pct"] == pytest.approx(cases["overshoot_pct"].max())
+        assert cases.set_index("key").loc[row["worst_overshoot_pct_case"], "overshoot_pct"] == row["worst_overshoot_pct"]
+    maps = sorted(p.name for p in out.glob("map_*.png"))
+    assert maps == ["map_do-smc-p_kp-1.0.png", "map_do-smc-p_kp-1.5.png"]

@@ -14,7 +14,7 @@ def cmd_sweep(args) -> int:
     from harness.assess.report import markdown_table
     from harness.sweep.run import run_sweep
     from harness.sweep.spec import load_spec
-    from harness.sweep.summary import envelope_maps, summary_table
+    from harness.sweep.summary import envelope_maps, summary_table, worst_cases
 
     spec = load_spec(Path(args.spec))
     out = Path(args.out or f"sweep-{spec.name}")
@@ -32,10 +32,11 @@ def cmd_sweep(args) -> int:
         return 130
     table = summary_table(results)
     table.to_csv(out / "summary.csv", index=False)
+    worst_cases(results).to_csv(out / "worst_cases.csv", index=False)
     maps = envelope_maps(results, out)
     print(markdown_table(table))
     print(f"{len(results)} cases ({int((results['status'] == 'failed').sum())} failed) in {out / 'results.parquet'}; "
-          f"summary.csv, {len(maps)} envelope map(s)")
+          f"summary.csv, worst_cases.csv, {len(maps)} envelope map(s)")
     return 0
 
 

@@ -1,4 +1,10 @@
-"""Summaries of a sweep's results: a table per controller and Mach x altitude envelope maps."""
+"""Summaries of a sweep's results: a table per controller, the worst case per controller and point, and
+Mach x altitude envelope maps.
+
+The statistics are over the cases that ran (status ok, diverged cases have no metrics): percentiles by
+linear interpolation (numpy's default), the worst case the largest overshoot, |steady-state error| and
+settling time.
+"""
 
 from __future__ import annotations
 
@@ -7,19 +13,60 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from harness.assess.figures import LEVEL_COLOURS
+
 MAP_METRICS = ("overshoot_pct", "settling_time_5pct_s", "steady_state_error_pct", "short_period_level")
+MAP_TITLES = {"overshoot_pct": "overshoot (%)", "settling_time_5pct_s": "5 % settling time (s)",
+              "steady_state_error_pct": "steady-state error (%)", "short_period_level": "short-period level"}
+SUMMARY_METRICS = {"rise": "rise_time_s", "overshoot": "overshoot_pct", "settling_5pct": "settling_time_5pct_s",
+                   "sse": "steady_state_error_pct"}
+GROUP = ["backend", "controller", "params", "scenario"]
 
 
 def summary_table(results: pd.DataFrame) -> pd.DataFrame:
-    """Per backend, controller and parameters: cases, failures, and the median of each metric."""
-    group = results.groupby(["backend", "controller", "params", "scenario"], sort=False)
+    """Per backend, controller and parameters: cases, failures, and the 5th, 50th and 95th percentile of
+    each metric (``median_*`` is the 50th)."""
+    group = results.groupby(GROUP, sort=False)
     table = group.agg(cases=("key", "size"), ok=("status", lambda s: int((s == "ok").sum())),
                       failed=("status", lambda s: int((s == "failed").sum())),
                       diverged=("status", lambda s: int((s == "diverged").sum())),
                       median_rise_s=("rise_time_s", "median"), median_overshoot_pct=("overshoot_pct", "median"),
                       median_settling_5pct_s=("settling_time_5pct_s", "median"),
                       median_sse_pct=("steady_state_error_pct", "median"))
+    for label, column in SUMMARY_METRICS.items():
+        unit = column.rsplit("_", 1)[1]
+        for q in (5, 95):
+            table[f"p{q}_{label}_{unit}"] = group[column].quantile(q / 100)
     return table.reset_index()
+
+
+def worst_cases(results: pd.DataFrame) -> pd.DataFrame:
+    """Per backend, controller, parameters, scenario and point: the worst overshoot, |steady-state error| and
+    settling time over its cases (uncertainty samples, turbulence), each with the key of the case."""
+    rows = []
+    for key, cases in results.groupby([*GROUP, "point"], sort=False):
+        row = dict(zip([*GROUP, "point"], key), cases=len(cases), not_ok=int((cases["status"] != "ok").sum()))
+        for label, column, value in (("overshoot_pct", "overshoot_pct", cases["overshoot_pct"]),
+                                     ("abs_sse_pct", "steady_state_error_pct", cases["steady_state_error_pct"].abs()),
+                                     ("settling_5pct_s", "settling_time_5pct_s", cases["settling_time_5pct_s"])):
+            finite = value.dropna()
+            row[f"worst_{label}"] = float(finite.max()) if len(finite) else None
+            row[f"worst_{label}_case"] = cases.loc[finite.idxmax(), "key"] if len(finite) else None
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _readable_stem(controller: str, params: str) -> str:
+    """A map's file name part: the controller and its parameters as name-value pairs (``do-smc-p_kp-1.5``),
+    letters, digits, '.', '-' and '_' only."""
+    import ast
+
+    try:
+        pairs = ast.literal_eval(params) if params else {}
+    except (ValueError, SyntaxError):
+        pairs = {}
+    text = "_".join([controller.rsplit(":", 1)[-1], *(f"{k}-{v}" for k, v in sorted(pairs.items()))])
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text)[:100]
 
 
 def envelope_maps(results: pd.DataFrame, out: Path) -> list[Path]:
@@ -37,29 +84,46 @@ def envelope_maps(results: pd.DataFrame, out: Path) -> list[Path]:
         return written
     for (controller, params), rows in grid.groupby(["controller", "params"], sort=False):
         label = f"{controller}{'' if params == '{}' else ' ' + params}"
-        stem = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in label)[:80]
+        stem = _readable_stem(controller, params)
         metrics = [m for m in MAP_METRICS if m in rows and rows[m].notna().any()]
         if not metrics:
             continue
         fig, axes = plt.subplots(1, len(metrics), figsize=(4.5 * len(metrics), 3.6), squeeze=False)
         for ax, metric in zip(axes[0], metrics):
-            table = rows.pivot_table(index="altitude_ft", columns="mach", values=metric, aggfunc="median")
+            discrete = metric == "short_period_level"
+            statistic = "worst" if discrete else "median"  # a level's worst case; a figure's median over samples
+            table = rows.pivot_table(index="altitude_ft", columns="mach", values=metric,
+                                     aggfunc="max" if discrete else "median")
             table.to_csv(out / f"map_{stem}_{metric}.csv")
-            image = ax.imshow(table.to_numpy(dtype=float), origin="lower", aspect="auto",
-                              extent=[-0.5, len(table.columns) - 0.5, -0.5, len(table.index) - 0.5])
+            values = table.to_numpy(dtype=float)
+            if discrete:
+                from matplotlib.colors import BoundaryNorm, ListedColormap
+
+                image = ax.imshow(values, origin="lower", aspect="auto", cmap=ListedColormap(LEVEL_COLOURS),
+                                  norm=BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4),
+                                  extent=[-0.5, len(table.columns) - 0.5, -0.5, len(table.index) - 0.5])
+            else:
+                image = ax.imshow(values, origin="lower", aspect="auto",
+                                  extent=[-0.5, len(table.columns) - 0.5, -0.5, len(table.index) - 0.5])
             ax.set_xticks(range(len(table.columns)), [f"{m:g}" for m in table.columns])
             ax.set_yticks(range(len(table.index)), [f"{h:,.0f}" for h in table.index])
             ax.set_xlabel("Mach")
             ax.set_ylabel("altitude (ft)")
-            ax.set_title(metric, fontsize="small")
-            fig.colorbar(image, ax=ax)
-            for (i, j), value in np.ndenumerate(table.to_numpy(dtype=float)):
-                if np.isfinite(value):
-                    ax.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize="x-small", color="w")
+            ax.set_title(f"{MAP_TITLES[metric]}, {statistic} over the samples", fontsize="small")
+            if discrete:
+                bar = fig.colorbar(image, ax=ax, ticks=[1, 2, 3, 4])
+                bar.ax.set_yticklabels(["Level 1", "Level 2", "Level 3", "worse"])
+            else:
+                fig.colorbar(image, ax=ax)
+            middle = np.nanmean([np.nanmin(values), np.nanmax(values)]) if np.isfinite(values).any() else 0.0
+            for (i, j), value in np.ndenumerate(values):
+                if np.isfinite(value):  # dark text on the light half of the colour map
+                    ax.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize="x-small",
+                            color="k" if discrete or value > middle else "w")
         fig.suptitle(label)
         fig.tight_layout()
         path = out / f"map_{stem}.png"
-        fig.savefig(path, dpi=80)
+        fig.savefig(path, dpi=150)
         plt.close(fig)
         written.append(path)
     return written
