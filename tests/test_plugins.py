@@ -143,3 +143,15 @@ def test_the_example_is_graded_by_assess_beside_the_thesis_s_best(tmp_path, exam
     assert sorted(outside["point"]) == sorted(best["point"]) == ["approach", "climb", "cruise", "descent"]
     assert (outside["status"] == "ok").all() and np.isfinite(outside["rise_time_s"]).all()
     assert "Outside controller lqr_pitch:LQRPitchRate" in (out / "report.md").read_text()
+
+
+def test_assess_takes_an_outside_controller_by_any_path_and_gives_it_its_own_rows(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the path is not under the current folder
+    out = tmp_path / "report"
+    assert main(["assess", "--controller", EXAMPLE_FILE, "--out", str(out), "--quiet"]) == 0
+    assert not [p.name for p in out.iterdir() if ":" in p.name]
+    levels = pd.read_csv(out / "levels.csv", index_col=0)
+    assert EXAMPLE_FILE in levels.index and levels.loc[EXAMPLE_FILE].between(1, 4).all()
+    card = pd.read_csv(out / "scorecard.csv")
+    assert sorted(set(card["series"])) == ["LQRPitchRate (outside)", "do-smc-p"]
+    assert "Thesis Fig. -." not in (out / "report.md").read_text()

@@ -235,9 +235,10 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         campaign = CAMPAIGNS[name]
         rows = graded[graded["campaign"] == name]
         table = rows[[c for c in shown if c in rows.columns]].dropna(axis=1, how="all")  # no column of nothing
-        md += [f"## {campaign.title}", "", f"Thesis Fig. {campaign.figures}.", "",
+        source = "Not in the thesis: an outside controller." if campaign.figures == "-" else f"Thesis Fig. {campaign.figures}."
+        md += [f"## {campaign.title}", "", source, "",
                *[f"![{name}]({p.name})" for p in figures[name]], "", markdown_table(table), ""]
-        body += [f"<h2>{html.escape(campaign.title)}</h2>", f"<p>Thesis Fig. {html.escape(campaign.figures)}.</p>",
+        body += [f"<h2>{html.escape(campaign.title)}</h2>", f"<p>{html.escape(source)}</p>",
                  *[_image_tag(p) for p in figures[name]], html_table(table)]
     files["report_md"] = out / "report.md"
     files["report_md"].write_text("\n".join(md))
