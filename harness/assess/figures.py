@@ -118,7 +118,7 @@ def cstar_figure(runs: CampaignRuns, campaign_name: str, path: Path) -> Path:
 
     campaign = CAMPAIGNS[campaign_name]
     points = list(dict.fromkeys(p for s in campaign.series for p in s.points))
-    fig, axes = plt.subplots(1, len(points), figsize=(4.2 * len(points), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(points), figsize=(max(4.2 * len(points), 7.0), 3.4), squeeze=False)
     for ax, point_name in zip(axes[0], points):
         for series in campaign.series:
             if point_name in series.points:
