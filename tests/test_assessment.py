@@ -27,8 +27,8 @@ def test_report_files(report):
         assert (report / name).stat().st_size > 100, name
     page = (report / "index.html").read_text()
     # self-contained: one figure per campaign, the disturbance figure, the best-of-each C* figure and the
-    # scorecard's two handling-quality charts (Categories B and C)
-    assert page.count("data:image/png;base64,") == len(REDUCED) + 2 + 2
+    # scorecard's two handling-quality charts (Categories B and C) and the bare aircraft's lateral windows
+    assert page.count("data:image/png;base64,") == len(REDUCED) + 2 + 2 + 1
     assert (report / "handling_qualities_category_B.png").is_file() and (report / "handling_qualities_category_C.png").is_file()
     assert "<table" in page and "http" not in page.split("<body>")[1][:200]
 

@@ -182,3 +182,49 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
+
+
+def lateral_windows_chart(bare: pd.DataFrame, path: Path) -> Path:
+    """The bare aircraft's lateral-directional modes at the points (``grading.open_loop_levels``) on
+    MIL-F-8785C's Class III windows: Dutch-roll damping against frequency on the Level regions of Table VI
+    (one panel per category present, the regions evaluated from criteria.dutch_roll_level), and the roll-mode
+    time constants against Table VII's 1.4, 3 and 10 s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    categories = list(dict.fromkeys(bare["category"]))
+    fig, axes = plt.subplots(1, len(categories) + 1, figsize=(5.0 * (len(categories) + 1), 4.6), squeeze=False)
+    omega, zeta = np.meshgrid(np.linspace(0.05, 2.5, 250), np.linspace(0.0, 0.4, 250))
+    for ax, category in zip(axes[0], categories):
+        levels = np.vectorize(lambda w, z: criteria.dutch_roll_level(z, w, category))(omega, zeta)
+        ax.pcolormesh(omega, zeta, levels, cmap=ListedColormap(LEVEL_COLOURS),
+                      norm=BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4), shading="auto")
+        rows = bare[bare["category"] == category]
+        ax.plot(rows["dutch_roll_omega_rad_s"], rows["dutch_roll_zeta"], "ko")
+        for _, row in rows.iterrows():
+            ax.annotate(row["point"], (row["dutch_roll_omega_rad_s"], row["dutch_roll_zeta"]),
+                        textcoords="offset points", xytext=(5, 4), fontsize="small")
+        ax.set_xlabel("Dutch-roll frequency (rad/s)")
+        ax.set_ylabel("Dutch-roll damping ratio")
+        ax.set_title(f"Dutch roll, Category {category} (Table VI)", fontsize="medium")
+    ax = axes[0][-1]
+    ax.bar(bare["point"], bare["roll_time_constant_s"], color="tab:blue")
+    for limit, level in ((1.4, 1), (3.0, 2), (10.0, 3)):
+        ax.axhline(limit, color="grey", linestyle=":", linewidth=1)
+        ax.annotate(f"Level {level} limit {limit:g} s", (0, limit), xytext=(2, 2), textcoords="offset points",
+                    fontsize="x-small")
+    ax.set_ylabel("roll-mode time constant (s)")
+    ax.set_title("Roll mode (Table VII)", fontsize="medium")
+    axes[0][0].legend(handles=[Patch(color=c, label=label) for c, label in
+                               zip(LEVEL_COLOURS, ("Level 1", "Level 2", "Level 3", "worse"))], fontsize="x-small",
+                      loc="upper right")
+    fig.suptitle("The bare aircraft's lateral-directional modes on MIL-F-8785C Class III (linearised native plant)",
+                 fontsize="medium")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path

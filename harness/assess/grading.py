@@ -142,6 +142,8 @@ def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
             "spiral_level": criteria.spiral_level(lat["spiral"]["eigenvalue_1_s"], category),
             "short_period_level_thesis_table_5_1": criteria.short_period_level(
                 sp["zeta"], sp["omega_rad_s"], n_alpha, category, "thesis-table-5.1"),
+            "dutch_roll_zeta": lat["dutch_roll"]["zeta"], "dutch_roll_omega_rad_s": lat["dutch_roll"]["omega_rad_s"],
+            "roll_time_constant_s": -1.0 / lat["roll"]["eigenvalue_1_s"],
         })
     return pd.DataFrame(rows)
 

@@ -20,7 +20,7 @@ import pandas as pd
 
 from harness.assess import criteria
 from harness.assess.campaigns import CAMPAIGNS, PHASES_AFTER_RUNS, CampaignRuns, run_campaigns
-from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart
+from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart, lateral_windows_chart
 from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
 from harness.parallel import cores, map_forked, shares
 from harness.assess.grading import (
@@ -45,7 +45,9 @@ SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's point
 
 HQ_TEXT = ("Handling-quality windows: each series' equivalent-system damping and CAP at the points of a flight-phase "
            "category, on MIL-F-8785C's Level 1-3 regions for Class III (Category B: climb, cruise, descent; C: "
-           "approach), the regions drawn from the graded criteria themselves.")
+           "approach), the regions drawn from the graded criteria themselves; then the bare aircraft's Dutch roll "
+           "and roll mode on Tables VI and VII (no closed-loop lateral equivalent system is fitted, so the laws' "
+           "lateral modes are not drawn).")
 
 
 def plant_description(runs: CampaignRuns) -> str:
@@ -148,6 +150,8 @@ def draw_figures(names, runs: CampaignRuns, out: Path, graded: pd.DataFrame | No
         if not card.empty and card["point"].isin(points).any():
             jobs.append(("scorecard", lambda category=category, points=points: handling_qualities_chart(
                 card, category, points, out / f"handling_qualities_category_{category}.png")))
+    if not card.empty:
+        jobs.append(("scorecard", lambda: lateral_windows_chart(open_loop_levels(), out / "lateral_directional_bare.png")))
     for name in names:
         campaign, stem = CAMPAIGNS[name], file_stem(name)
         jobs.append((name, lambda name=name, stem=stem: campaign_figure(name, runs, out / f"{stem}.png")))
