@@ -10,6 +10,7 @@ aileron and rudder (rad). Actuators are not included.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from typing import TYPE_CHECKING
 
@@ -122,3 +123,39 @@ def lateral_modes(model: LinearModel) -> dict[str, dict[str, float]]:
     modes["spiral"] = {"eigenvalue_1_s": float(values[remaining[0]].real)}
     modes["heading"] = {"eigenvalue_1_s": float(values[heading].real)}
     return modes
+
+
+def export_models(models: dict[str, LinearModel], out: Path, fmt: str) -> list[Path]:
+    """Write each model's A, B, C, D (C the identity: every state an output; D zero) for MATLAB or
+    python-control users: ``csv``, one file per matrix with the state and input names as headers
+    (``longitudinal_A.csv`` ...), or ``mat``, one ``linear_models.mat`` holding ``longitudinal_A`` ... and the
+    names. Returns the files written."""
+    import scipy.io
+
+    from harness.errors import HarnessError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    matrices = {}
+    for name, model in models.items():
+        n, m = len(model.states), len(model.inputs)
+        matrices[name] = {"A": (model.a, model.states), "B": (model.b, model.inputs),
+                          "C": (np.eye(n), model.states), "D": (np.zeros((n, m)), model.inputs)}
+    written = []
+    if fmt == "mat":
+        content = {f"{name}_{key}": value for name, parts in matrices.items() for key, (value, _) in parts.items()}
+        content.update({f"{name}_states": list(models[name].states) for name in models})
+        content.update({f"{name}_inputs": list(models[name].inputs) for name in models})
+        path = out / "linear_models.mat"
+        scipy.io.savemat(path, content)
+        return [path]
+    for name, parts in matrices.items():
+        for key, (value, columns) in parts.items():
+            path = out / f"{name}_{key}.csv"
+            rows = [",".join(["row", *columns])]
+            rows += [",".join([label, *(repr(float(x)) for x in row)]) for label, row in zip(models[name].states, value)]
+            path.write_text("\n".join(rows) + "\n")
+            written.append(path)
+    return written

@@ -115,3 +115,54 @@ def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> P
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
+
+
+def plot_overlay(paths: list[Path], signals: tuple[str, ...], out: Path, strict: bool) -> Path:
+    """Runs overlaid, one panel per signal in the units a person reads, one line per run (named by its
+    file). ``strict``: every signal must be in every run (signals asked for); else draw those present."""
+    import pandas as pd
+
+    from harness.errors import HarnessError
+
+    runs = {}
+    for path in paths:
+        try:
+            runs[path] = pd.read_csv(path)
+        except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+            raise HarnessError(f"Cannot read run file {path}: {exc}.") from None
+        if "time_s" not in runs[path]:
+            raise HarnessError(f"Run file {path} has no time_s column; give a CSV that run wrote.")
+    for signal in signals:
+        lacking = [p for p, d in runs.items() if signal not in d]
+        if strict and lacking:
+            known = sorted(set(runs[lacking[0]].columns) - {"time_s"})
+            raise HarnessError(f"Signal '{signal}' is not in {lacking[0]}; it holds {', '.join(known)}.")
+    shown = [s for s in signals if all(s in d for d in runs.values())]
+    if not shown:
+        raise HarnessError(f"None of {', '.join(signals)} is in every run; give --signals the runs share.")
+    plt = _pyplot()
+    columns = min(len(shown), 2)
+    rows = -(-len(shown) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(7.0 * columns, 3.0 * rows + 0.6), squeeze=False, sharex=True)
+    for ax, signal in zip(axes.flat, shown):
+        label, unit, scale = _in_units(signal)
+        for path, data in runs.items():
+            ax.plot(data["time_s"], data[signal] * scale, label=path.stem, linewidth=1.2)
+        ax.set_ylabel(f"{label} ({unit})" if unit else label)
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[len(shown):]:
+        ax.set_visible(False)
+    for column in range(columns):
+        lowest = [ax for ax in axes[:, column] if ax.get_visible()][-1]
+        lowest.set_xlabel("time (s)")
+        lowest.xaxis.set_tick_params(labelbottom=True)
+    axes.flat[0].legend(fontsize="x-small")
+    fig.tight_layout()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=150)
+    except OSError as exc:
+        raise HarnessError(f"Cannot write {out}: {exc.strerror}.") from None
+    finally:
+        plt.close(fig)
+    return out

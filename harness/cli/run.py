@@ -81,7 +81,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_linear(args) -> int:
-    from harness.linear import lateral_modes, linearise, longitudinal_modes
+    from harness.linear import export_models, lateral_modes, linearise, longitudinal_modes
 
     point = resolve_point(args)
     longitudinal, lateral = linearise(point, args.equations)
@@ -91,10 +91,14 @@ def cmd_linear(args) -> int:
         "longitudinal": longitudinal_modes(longitudinal),
         "lateral": lateral_modes(lateral),
         "models": {
-            name: {"states": list(m.states), "inputs": list(m.inputs), "A": m.a.tolist(), "B": m.b.tolist()}
+            name: {"states": list(m.states), "inputs": list(m.inputs), "A": m.a.tolist(), "B": m.b.tolist(),
+                   "C": np.eye(len(m.states)).tolist(), "D": np.zeros((len(m.states), len(m.inputs))).tolist()}
             for name, m in (("longitudinal", longitudinal), ("lateral", lateral))
         },
     }
+    if args.out is not None:
+        files = export_models({"longitudinal": longitudinal, "lateral": lateral}, Path(args.out), args.format)
+        report["files"] = [str(p) for p in files]
     if args.json:
         print(json.dumps(json_safe(report), indent=2))
         return 0
@@ -107,6 +111,8 @@ def cmd_linear(args) -> int:
         for name, model in (("longitudinal", longitudinal), ("lateral", lateral)):
             print(f"\n{name} A, states {', '.join(model.states)}:\n{model.a}")
             print(f"{name} B, inputs {', '.join(model.inputs)}:\n{model.b}")
+    if args.out is not None:
+        print(f"\nwrote {', '.join(report['files'])}")
     return 0
 
 
@@ -154,4 +160,8 @@ def add_parsers(sub) -> None:
     linear.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
                         help=f"equation variant (default {DEFAULT_EQUATIONS})")
     linear.add_argument("--json", action="store_true", help="print one JSON object")
+    linear.add_argument("--out", default=None, metavar="DIR",
+                        help="also write A, B, C (every state an output) and D of both models into DIR")
+    linear.add_argument("--format", default="csv", choices=("csv", "mat"),
+                        help="csv: one file per matrix, named rows and columns (default); mat: linear_models.mat")
     linear.set_defaults(func=cmd_linear)

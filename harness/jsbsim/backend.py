@@ -250,3 +250,15 @@ class JSBSimBackend(BackendBase):
                 wind_u, wind_v, wind_w,
             ))
         return np.array(columns, dtype=float).T
+
+
+def accelerations_at_trim(point: FlightPoint, aircraft_root_dir: Path | str | None = None) -> dict[str, float]:
+    """JSBSim's own body-axis accelerations (u-dot ... r-dot, its ``accelerations/*`` properties) at the
+    reference condition of a point, after run_ic with the surfaces at trim: zero when the aircraft file and
+    the initial condition describe the same trim."""
+    from harness.plant.native import ACCELERATIONS
+
+    backend = JSBSimBackend(aircraft_root_dir=aircraft_root_dir)
+    backend.reset([point])
+    values = backend._frames[0][2]
+    return dict(zip(ACCELERATIONS, values[N_INTEGRATED:N_INTEGRATED + len(ACCELERATIONS)]))

@@ -27,6 +27,7 @@ from harness.state import State, sample_time_s
 from harness.plant.turbulence import DrydenTurbulence
 
 DEFAULT_DT_S = 0.01
+ACCELERATIONS = ("udot_fps2", "vdot_fps2", "wdot_fps2", "pdot_rad_s2", "qdot_rad_s2", "rdot_rad_s2")
 
 
 def check_step(dt_s: float, specs) -> None:
@@ -175,3 +176,15 @@ class NativeBackend(BackendBase):
             v_gust_fps=self._gust[1],
             w_gust_fps=self._gust[2],
         )
+
+
+def accelerations_at_trim(point: FlightPoint, equations: str = DEFAULT_EQUATIONS) -> dict[str, float]:
+    """The native plant's body-axis accelerations at the reference condition of a point, surfaces at trim
+    (zero by construction of the reference condition: what ``trim`` shows beside JSBSim's)."""
+    backend = NativeBackend(equations=equations)
+    backend.reset([point])
+    x = backend._x
+    zeros = Surfaces(np.zeros(1), np.zeros(1), np.zeros(1))
+    rates, _, _ = state_rates(x, backend.schedule.lookup([point.mach], [point.altitude_ft]), zeros, backend._ref,
+                              gravity_fps2(x[ALTITUDE]), equations)
+    return {name: float(value[0]) for name, value in zip(ACCELERATIONS, rates)}
