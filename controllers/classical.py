@@ -26,6 +26,7 @@ from controllers.design_model import design_point
 from harness.state import Surfaces
 from harness.plant.atmosphere import gravity_fps2
 from harness.flight_points import reference_condition
+from harness.errors import HarnessError
 from harness.linear import linearise
 from harness.state import Command, State
 
@@ -159,6 +160,21 @@ class PitchRateFeedback(Controller):
     def update(self, t_s: float, state: State, command: Command) -> Surfaces:
         zeros = np.zeros(state.n_cases)
         return Surfaces(self.params["K"] * (command.q_cmd_rad_s - state.q_rad_s), zeros, zeros)
+
+    def loop_transfer(self, point, channel: str):
+        """L(s) = K A(s) G_q(s), the loop broken at the elevator actuator's input (negative feedback): the
+        law's gain, the elevator actuator (Table 7.1) and q per elevator of the plant linearised at the point."""
+        import control
+
+        from harness.plant.actuators import actuator_specs
+
+        if channel != "elevator":
+            raise HarnessError(f"Controller '{self.name}' closes no loop on the {channel}; its channel is the elevator.")
+        longitudinal, _ = linearise(point)
+        q = longitudinal.states.index("q_rad_s")
+        airframe = control.ss(longitudinal.a, longitudinal.b, np.eye(len(longitudinal.states))[[q]], 0)
+        spec = actuator_specs()["elevator"]
+        return float(self.params["K"]) * control.tf(list(spec.numerator), list(spec.denominator)) * airframe
 
 
 class PIPlacement(Controller):

@@ -1,4 +1,5 @@
-"""b747-harness trim and plot: the reference condition of a point on either backend, and runs overlaid."""
+"""b747-harness trim, plot and margins: the reference condition of a point on either backend, runs overlaid,
+and a controller's stability margins."""
 
 from __future__ import annotations
 
@@ -64,6 +65,58 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def cmd_margins(args) -> int:
+    from controllers import BUILTIN_CONTROLLERS, make_controller
+    from harness.assess.margins import CHANNELS, linear_margins, nonlinear_margins
+    from harness.backend import make_backend
+    from harness.cli.common import parse_assignments
+
+    point = resolve_point(args)
+    params = parse_assignments(args.param, "--param")
+    controller = make_controller(args.controller, params)
+    channel = args.channel or {scenario: name for name, (scenario, _, _) in CHANNELS.items()}.get(
+        getattr(controller, "scenario", "q-step"), "elevator")
+    if channel not in CHANNELS:
+        raise HarnessError(f"--channel {channel} is not accepted; accepted: {', '.join(CHANNELS)}.")
+    make_backend(args.backend)  # refuse a bad backend now, in one sentence
+
+    def find():
+        return nonlinear_margins(lambda: make_controller(args.controller, params),
+                                 lambda: make_backend(args.backend), point, channel)
+
+    if args.controller in BUILTIN_CONTROLLERS:
+        figures = find()
+    else:  # outside code runs in a child process: nothing it does can take the harness down
+        from harness.containment import run_contained
+
+        outcome = run_contained(find)
+        if outcome.failure is not None:
+            raise HarnessError(f"Controller '{args.controller}' stopped the margin search: {outcome.failure}.")
+        figures = outcome.value
+    report = {"point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
+              "controller": controller.name, "channel": channel, "backend": args.backend, **figures}
+    if hasattr(controller, "loop_transfer"):
+        report["linear"] = linear_margins(controller.loop_transfer(point, channel))
+    if args.json:
+        print(json.dumps(json_safe(report), indent=2))
+        return 0
+    print(f"Stability margins of {controller.name} at {point.label}, loop broken at the {channel} actuator's input")
+    for entry in [report, *([report["linear"]] if "linear" in report else [])]:
+        gm = entry["gain_margin_db"]
+        print(f"  {entry['method']:<10} gain margin {_db(gm['lower'])} / {_db(gm['upper'])} dB (lower / upper), "
+              f"phase {_number(entry['phase_margin_deg'], 'deg')}, delay {_number(entry['delay_margin_s'], 's')}, "
+              f"crossover {_number(entry['crossover_rad_s'], 'rad/s')}")
+    return 0
+
+
+def _db(value) -> str:
+    return "-" if value is None else f"{value:+.3g}"
+
+
+def _number(value, unit: str) -> str:
+    return "-" if value is None else f"{value:.3g} {unit}"
+
+
 def add_parsers(sub) -> None:
     trim = sub.add_parser("trim", help="the reference condition of a point, and the accelerations there")
     add_point_options(trim, None)
@@ -78,3 +131,12 @@ def add_parsers(sub) -> None:
                            "the runs hold)")
     plot.add_argument("--out", default="overlay.png", help="the figure (default ./overlay.png)")
     plot.set_defaults(func=cmd_plot)
+
+    margins = sub.add_parser("margins", help="a controller's stability margins, the loop broken at an actuator")
+    margins.add_argument("--controller", required=True, help="a built-in or installed name, module:Class or file.py:Class")
+    margins.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="controller parameter")
+    add_point_options(margins, "cruise")
+    margins.add_argument("--channel", default=None, help="elevator, aileron or rudder (default: the law's own)")
+    margins.add_argument("--backend", default="native", help="native (default) or jsbsim, for the nonlinear search")
+    margins.add_argument("--json", action="store_true", help="print one JSON object")
+    margins.set_defaults(func=cmd_margins)

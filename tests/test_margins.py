@@ -1,0 +1,60 @@
+"""Stability margins: the loop broken at an actuator's input, linear (python-control) and nonlinear."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from controllers import make_controller
+from harness.assess.margins import LoopBreak, linear_margins
+from harness.cli import main
+from harness.flight_points import point_by_name
+from harness.plant.native import NativeBackend
+from harness.runner import simulate
+from harness.scenarios import scenario_by_name
+
+
+def test_linear_margins_of_a_third_order_loop_match_the_closed_form():
+    import control
+
+    loop = control.tf([2.0], [1.0, 3.0, 3.0, 1.0])  # 2 / (s + 1)^3: phase -180 deg at sqrt(3), |L| there 1/4
+    margins = linear_margins(loop)
+    assert margins["gain_margin_db"]["upper"] == pytest.approx(20 * math.log10(4.0))
+    w = math.sqrt(2.0 ** (2 / 3) - 1.0)  # |L(jw)| = 1
+    phase = 180.0 - 3 * math.degrees(math.atan(w))
+    assert margins["crossover_rad_s"] == pytest.approx(w) and margins["phase_margin_deg"] == pytest.approx(phase)
+    assert margins["delay_margin_s"] == pytest.approx(math.radians(phase) / w)
+
+
+def test_the_loop_break_scales_and_delays_its_channel_only():
+    scenario = scenario_by_name("q-step", {"start_s": 0.2})
+    points = [point_by_name("cruise")] * 3
+    plain = simulate(NativeBackend(), make_controller("pitch-rate-feedback"), scenario, points[:1], duration_s=1.0)[0]
+    broken = simulate(NativeBackend(), LoopBreak(make_controller("pitch-rate-feedback"), "elevator", [1.0, 2.0, 1.0],
+                                                 [0.0, 0.0, 0.05]), scenario, points, duration_s=1.0)
+    command = plain.data["elevator_cmd_rad"].to_numpy()
+    assert np.array_equal(broken[0].data["elevator_cmd_rad"].to_numpy(), command)
+    assert np.array_equal(broken[1].data["elevator_cmd_rad"].to_numpy()[:22], 2.0 * command[:22])  # before q moves
+    delayed = broken[2].data["elevator_cmd_rad"].to_numpy()
+    assert np.all(delayed[:5] == 0.0) and np.array_equal(delayed[5:22], command[:17])  # 0.05 s = 5 steps later
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", ["pitch-rate-feedback", "ndi-pi", "do-smc-p"])
+def test_margins_are_finite_at_cruise_and_a_linear_law_s_agree(capsys, controller):
+    assert main(["margins", "--controller", controller, "--point", "cruise", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["method"] == "nonlinear" and report["channel"] == "elevator"
+    assert report["gain_margin_db"]["upper"] > 0 and 0 < report["delay_margin_s"] < 3
+    if controller == "pitch-rate-feedback":
+        linear = report["linear"]
+        assert report["gain_margin_db"]["upper"] == pytest.approx(linear["gain_margin_db"]["upper"], rel=0.10)
+        assert report["delay_margin_s"] == pytest.approx(linear["delay_margin_s"], rel=0.10)
+
+
+def test_margins_refuse_bad_input_in_one_sentence(capsys):
+    assert main(["margins", "--controller", "do-smc-p", "--channel", "flap"]) == 2
+    assert "--channel flap is not accepted; accepted: elevator, aileron, rudder" in capsys.readouterr().err
+    assert main(["margins", "--controller", "do-smc-p", "--backend", "xplane"]) == 2
+    assert "xplane" in capsys.readouterr().err
