@@ -26,6 +26,8 @@ GROUP = ["backend", "controller", "params", "scenario"]
 def summary_table(results: pd.DataFrame) -> pd.DataFrame:
     """Per backend, controller and parameters: cases, failures, and the 5th, 50th and 95th percentile of
     each metric (``median_*`` is the 50th)."""
+    results = results.assign(**{c: pd.to_numeric(results[c], errors="coerce") for c in SUMMARY_METRICS.values()
+                                if c in results})  # a metric no case has is all None: object dtype
     group = results.groupby(GROUP, sort=False)
     table = group.agg(cases=("key", "size"), ok=("status", lambda s: int((s == "ok").sum())),
                       failed=("status", lambda s: int((s == "failed").sum())),
@@ -44,6 +46,8 @@ def worst_cases(results: pd.DataFrame) -> pd.DataFrame:
     """Per backend, controller, parameters, scenario and point: the worst overshoot, |steady-state error| and
     settling time over its cases (uncertainty samples, turbulence), each with the key of the case."""
     rows = []
+    results = results.assign(**{c: pd.to_numeric(results[c], errors="coerce") for c in SUMMARY_METRICS.values()
+                                if c in results})
     for key, cases in results.groupby([*GROUP, "point"], sort=False):
         row = dict(zip([*GROUP, "point"], key), cases=len(cases), not_ok=int((cases["status"] != "ok").sum()))
         for label, column, value in (("overshoot_pct", "overshoot_pct", cases["overshoot_pct"]),
