@@ -1,5 +1,5 @@
-"""b747-harness trim, plot and margins: the reference condition of a point on either backend, runs overlaid,
-and a controller's stability margins."""
+"""b747-harness trim, plot, margins and tune: the reference condition of a point on either backend, runs
+overlaid, a controller's stability margins, and its gains tuned on the batch plant."""
 
 from __future__ import annotations
 
@@ -109,6 +109,82 @@ def cmd_margins(args) -> int:
     return 0
 
 
+def cmd_tune(args) -> int:
+    import time
+
+    from controllers import make_controller
+    from controllers.loading import resolve_controller
+    from harness.assess.tuning import case_verdicts, parse_bounds, tune
+    from harness.backend import make_backend
+    from harness.cli.common import parse_assignments
+    from harness.flight_points import parse_point
+    from harness.runner import simulate
+    from harness.scenarios import scenario_by_name
+
+    declared = getattr(resolve_controller(args.controller), "parameters", {})
+    bounds = parse_bounds(args.param, declared)
+    fixed = parse_assignments(args.fixed, "--fixed")
+    points = [(name.strip(), parse_point(name.strip())) for name in args.points.split(",") if name.strip()]
+    scenario = scenario_by_name(args.scenario)
+    if scenario.tracking is None:
+        raise HarnessError(f"Scenario '{args.scenario}' commands nothing to track; tune on q-step, p-step or r-step.")
+    if not 10 <= args.budget <= 100_000:
+        raise HarnessError(f"--budget {args.budget} is not accepted; give 10 to 100,000 evaluations.")
+    make_controller(args.controller, fixed)  # refuse bad fixed parameters now, in one sentence
+    default = {name: float(declared[name].default) for name in bounds}
+    start = time.perf_counter()
+    result = tune(lambda params: make_controller(args.controller, params), lambda: make_backend("native"),
+                  bounds, default, fixed, points, args.scenario, args.budget, args.seed)
+    confirmed = {}
+    for backend in ("native", "jsbsim"):  # the best design flown afresh, alone, on both backends
+        controller = make_controller(args.controller, {**fixed, **result.best})
+        runs = simulate(make_backend(backend), controller, scenario, [p for _, p in points],
+                        duration_s=scenario.params["start_s"] + 10.5)
+        for (name, point), run in zip(points, runs):
+            confirmed.setdefault(name, {})[backend] = case_verdicts(run, scenario, name, point) or {"status": run.status}
+    report = {"controller": args.controller, "scenario": args.scenario, "points": [n for n, _ in points],
+              "bounds": bounds, "seed": args.seed, "best": result.best, "cost": result.cost,
+              "default": default, "default_cost": result.default_cost, "evaluations": result.evaluations,
+              "history": result.history, "verdicts": confirmed, "wall_time_s": time.perf_counter() - start}
+    if args.out:
+        _write_history(Path(args.out), result.history)
+        report["files"] = [str(Path(args.out) / "history.csv"), str(Path(args.out) / "history.png")]
+    if args.json:
+        print(json.dumps(json_safe(report), indent=2))
+        return 0
+    print(f"tuned {args.controller} on {args.scenario} at {', '.join(n for n, _ in points)}: "
+          f"{result.evaluations} designs in {report['wall_time_s']:.0f} s")
+    print(f"  best    {result.best}  cost {result.cost:.4g}")
+    print(f"  default {default}  cost {result.default_cost:.4g}")
+    for name, by_backend in confirmed.items():
+        for backend, v in by_backend.items():
+            print(f"  {name:<10} {backend:<7} {v}")
+    return 0
+
+
+def _write_history(out: Path, history: list[dict]) -> None:
+    import pandas as pd
+
+    from harness.plotting import _pyplot
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    table = pd.DataFrame(history)
+    table.to_csv(out / "history.csv", index=False)
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.0))
+    ax.plot(table["evaluations"], table["best_cost"].cummin(), marker="o")
+    ax.set_yscale("symlog")
+    ax.set_xlabel("designs evaluated")
+    ax.set_ylabel("best cost so far (1000 per violated constraint)")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "history.png", dpi=150)
+    plt.close(fig)
+
+
 def _db(value) -> str:
     return "-" if value is None else f"{value:+.3g}"
 
@@ -140,3 +216,16 @@ def add_parsers(sub) -> None:
     margins.add_argument("--backend", default="native", help="native (default) or jsbsim, for the nonlinear search")
     margins.add_argument("--json", action="store_true", help="print one JSON object")
     margins.set_defaults(func=cmd_margins)
+
+    tune = sub.add_parser("tune", help="tune a controller's gains on the batch plant (differential evolution)")
+    tune.add_argument("--controller", required=True, help="a built-in or installed name, module:Class or file.py:Class")
+    tune.add_argument("--param", action="append", default=[], metavar="NAME=LOW:HIGH", help="a gain to tune (repeatable)")
+    tune.add_argument("--fixed", action="append", default=[], metavar="NAME=VALUE", help="a parameter held fixed")
+    tune.add_argument("--points", default="climb,cruise,descent,approach", help="points, comma-separated (default: "
+                      "the four of Table 7.3)")
+    tune.add_argument("--scenario", default="q-step", help="the command flown (default q-step)")
+    tune.add_argument("--budget", type=int, default=200, help="designs to evaluate (default 200)")
+    tune.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
+    tune.add_argument("--out", default=None, metavar="DIR", help="write history.csv and history.png into DIR")
+    tune.add_argument("--json", action="store_true", help="print one JSON object")
+    tune.set_defaults(func=cmd_tune)

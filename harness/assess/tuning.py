@@ -1,0 +1,165 @@
+"""Gain tuning on the batch plant: scipy's differential evolution, each generation one lockstep batch.
+
+A design is a value of every tuned parameter within its bounds; a generation of S designs at P points is
+S x P cases of one controller instance with per-case parameters (controllers.base), flown together. The
+cost of a design, the way the field's design optimisers set it (hard constraints first, then a soft
+objective among the designs that meet them; the worst case over the points):
+
+    cost(d) = max over points p of [ 1000 V(d, p) + J(d, p) ],     1e6 for a case that fails
+
+    V = [Table 7.2 fails] + [steady-state error fails] + [civil fails] + (short-period level - 1)
+    J = integral of |y - y_c| dt / (A W)  +  0.1 (mean elevator rate / 60 deg/s)
+
+over the assessment's graded window W (10 s after the step, harness.assess.campaigns.STEP_WINDOW_S), A the
+demand amplitude; the verdicts and the level are the assessment's own (harness.assess.criteria, the
+equivalent-system fit of harness.assess.grading). A case that diverges or stops is a failure. The default
+design is one member of the first generation, so the best cost found is never worse than the default's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from harness.assess import criteria
+from harness.assess.campaigns import STEP_WINDOW_S
+from harness.assess.grading import equivalent_system_grade
+from harness.errors import HarnessError
+from harness.flight_points import FlightPoint
+from harness.parallel import cores, map_forked, shares
+from harness.plant.actuators import actuator_specs
+from harness.results import result_metrics
+from harness.runner import simulate
+from harness.scenarios import scenario_by_name
+
+FAILURE_COST = 1e6
+CONSTRAINT_WEIGHT = 1000.0
+ACTIVITY_WEIGHT = 0.1
+
+
+@dataclass
+class Tuning:
+    best: dict[str, float]
+    cost: float
+    default_cost: float
+    evaluations: int
+    history: list[dict] = field(default_factory=list)  # per generation: its best cost and design
+
+
+def case_verdicts(result, scenario, point_name: str, point: FlightPoint) -> dict | None:
+    """The verdicts of one case over the graded window and the soft objective's two terms; None when the
+    case failed (module docstring)."""
+    if result.status != "ok":
+        return None
+    start = scenario.params["start_s"]
+    window = (start, start + STEP_WINDOW_S)
+    metrics = result_metrics(result.data, scenario, start + STEP_WINDOW_S, window)
+    d = result.data
+    inside = ((d["time_s"] >= window[0]) & (d["time_s"] <= window[1])).to_numpy()
+    t, y = d["time_s"].to_numpy()[inside], d[scenario.tracking.signal].to_numpy()[inside]
+    y_c = d[scenario.tracking.command].to_numpy()[inside]
+    amplitude = scenario.amplitude_rad()
+    if len(t) < 3 or not np.all(np.isfinite(y)):
+        return None
+    level = (equivalent_system_grade(t, y, amplitude, point, point_name).get("short_period_level")
+             if scenario.name == "q-step" else None)
+    surface = d[f"{scenario.tracking.surface}_rad"].to_numpy()[inside]
+    rate_limit = actuator_specs()[scenario.tracking.surface].rate_limit_rad_s
+    return {"t72_pass": criteria.table_7_2(metrics).passed, "sse_pass": criteria.steady_state_error(metrics).passed,
+            "civil_pass": criteria.civil_requirements(t, y, amplitude, point.altitude_ft, metrics["rise_time_s"],
+                                                      metrics["overshoot_pct"]).passed,
+            "short_period_level": level,
+            "tracking_error": float(np.sum(np.abs(y - y_c)[1:] * np.diff(t)) / (amplitude * STEP_WINDOW_S)),
+            "activity": float(np.mean(np.abs(np.diff(surface) / np.diff(t)))) / rate_limit}
+
+
+def case_cost(result, scenario, point_name: str, point: FlightPoint) -> float:
+    """The cost of one case (module docstring)."""
+    v = case_verdicts(result, scenario, point_name, point)
+    if v is None:
+        return FAILURE_COST
+    violations = (not v["t72_pass"]) + (not v["sse_pass"]) + (not v["civil_pass"])
+    if scenario.name == "q-step":
+        violations += 3 if v["short_period_level"] is None else v["short_period_level"] - 1
+    return CONSTRAINT_WEIGHT * violations + v["tracking_error"] + ACTIVITY_WEIGHT * v["activity"]
+
+
+def design_costs(make_controller, make_backend, designs: np.ndarray, names: list[str], fixed: dict,
+                 points: list[tuple[str, FlightPoint]], scenario_name: str) -> np.ndarray:
+    """The cost of each design (columns of ``designs``, one row per tuned parameter): all designs at all
+    points as one batch, the worst point's cost each."""
+    scenario = scenario_by_name(scenario_name)
+    n_designs, n_points = designs.shape[1], len(points)
+    params = {**fixed, **{name: np.repeat(designs[i], n_points) for i, name in enumerate(names)}}
+    controller = make_controller(params)
+    duration_s = scenario.params["start_s"] + STEP_WINDOW_S + 0.5
+    results = simulate(make_backend(), controller, scenario, [p for _ in range(n_designs) for _, p in points],
+                       duration_s=duration_s, fields=None)
+    cases = [(r, scenario, *points[i % n_points]) for i, r in enumerate(results)]
+    costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, cores()))
+    flat = np.array([c for share in costs for c in share])
+    return flat.reshape(n_designs, n_points).max(axis=1)
+
+
+def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], default: dict[str, float],
+         fixed: dict, points: list[tuple[str, FlightPoint]], scenario_name: str, budget: int, seed: int) -> Tuning:
+    """Differential evolution within ``bounds`` for about ``budget`` evaluations (designs), vectorised: each
+    generation one batch. The default design seeds the population when it lies within the bounds."""
+    from scipy.optimize import differential_evolution
+
+    names = list(bounds)
+    population = max(5, min(20, budget // 10 // len(names)))  # designs per generation: popsize x parameters
+    generations = max(1, budget // (population * len(names)) - 1)
+    history: list[dict] = []
+    evaluations = 0
+
+    def objective(x: np.ndarray) -> np.ndarray:
+        nonlocal evaluations
+        x = np.atleast_2d(x.T).T if x.ndim == 1 else x
+        costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name)
+        evaluations += x.shape[1]
+        best = int(np.argmin(costs))
+        history.append({"generation": len(history), "evaluations": evaluations, "best_cost": float(costs[best]),
+                        **{name: float(x[i, best]) for i, name in enumerate(names)}})
+        return costs
+
+    x0 = np.array([default[name] for name in names])
+    inside = all(low <= x0[i] <= high for i, (low, high) in enumerate(bounds.values()))
+    solution = differential_evolution(objective, list(bounds.values()), popsize=population, maxiter=generations,
+                                      seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
+                                      x0=x0 if inside else None)
+    default_cost = float(design_costs(make_controller, make_backend, x0[:, None], names, fixed, points,
+                                      scenario_name)[0])
+    best_cost = float(solution.fun)
+    if best_cost > default_cost:
+        raise HarnessError("The tuner found no design as good as the default; widen the bounds or the budget.")
+    best = {name: float(value) for name, value in zip(names, np.atleast_1d(solution.x))}
+    return Tuning(best=best, cost=best_cost, default_cost=default_cost, evaluations=evaluations, history=history)
+
+
+def parse_bounds(items: list[str], declared: dict) -> dict[str, tuple[float, float]]:
+    """``NAME=LOW:HIGH`` pairs, each a numeric parameter of the controller with LOW < HIGH."""
+    bounds = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        low_text, colon, high_text = text.partition(":")
+        if not sep or not colon:
+            raise HarnessError(f"--param '{item}' is malformed; write it as NAME=LOW:HIGH.")
+        name = name.strip()
+        if name not in declared or isinstance(declared[name].default, str):
+            numeric = [k for k, p in declared.items() if not isinstance(p.default, str)]
+            raise HarnessError(f"Parameter '{name}' cannot be tuned; numeric parameters: {', '.join(numeric) or 'none'}.")
+        try:
+            low, high = float(low_text), float(high_text)
+        except ValueError:
+            raise HarnessError(f"--param '{item}': LOW and HIGH must be numbers.") from None
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise HarnessError(f"--param '{item}': give finite bounds with LOW < HIGH.")
+        if declared[name].positive and low <= 0:
+            raise HarnessError(f"--param '{item}': {name} must be positive ({declared[name].description}).")
+        bounds[name] = (low, high)
+    if not bounds:
+        raise HarnessError("Give at least one --param NAME=LOW:HIGH to tune.")
+    return bounds
