@@ -42,8 +42,8 @@ def test_the_loop_break_scales_and_delays_its_channel_only():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["pitch-rate-feedback", "ndi-pi", "do-smc-p"])
-def test_margins_are_finite_at_cruise_and_a_linear_law_s_agree(capsys, controller):
-    assert main(["margins", "--controller", controller, "--point", "cruise", "--json"]) == 0
+def test_margins_are_finite_at_cruise_and_a_linear_law_s_agree(capsys, tmp_path, controller):
+    assert main(["margins", "--controller", controller, "--point", "cruise", "--out", str(tmp_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["method"] == "nonlinear" and report["channel"] == "elevator"
     assert report["gain_margin_db"]["upper"] > 0 and 0 < report["delay_margin_s"] < 3
@@ -51,6 +51,8 @@ def test_margins_are_finite_at_cruise_and_a_linear_law_s_agree(capsys, controlle
         linear = report["linear"]
         assert report["gain_margin_db"]["upper"] == pytest.approx(linear["gain_margin_db"]["upper"], rel=0.10)
         assert report["delay_margin_s"] == pytest.approx(linear["delay_margin_s"], rel=0.10)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["pitch-rate-feedback_cruise_elevator_bode.png",
+                                                             "pitch-rate-feedback_cruise_elevator_nichols.png"]
 
 
 def test_margins_refuse_bad_input_in_one_sentence(capsys):

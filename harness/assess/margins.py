@@ -173,3 +173,40 @@ def linear_margins(loop) -> dict:
             "phase_margin_deg": phase,
             "delay_margin_s": math.radians(phase) / frequency if phase is not None and phase > 0 and frequency else None,
             "crossover_rad_s": frequency}
+
+
+def loop_figures(loop, out, stem: str, margins: dict) -> list:
+    """A Bode and a Nichols plot of L(s) (python-control), as ``<stem>_bode.png`` and ``<stem>_nichols.png``,
+    titled with ``margins`` (``linear_margins``: the phase margin at the highest gain crossover)."""
+    import control
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from harness.errors import HarnessError
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    written = []
+    for kind in ("bode", "nichols"):
+        plt.figure(figsize=(8.0, 6.0))
+        if kind == "bode":
+            control.bode_plot(loop, np.logspace(-3, 2.5, 600), dB=True, deg=True)
+        else:
+            control.nichols_plot(loop, np.logspace(-3, 2.5, 600))
+        figure = plt.gcf()
+        gm, pm, wc = margins["gain_margin_db"]["upper"], margins["phase_margin_deg"], margins["crossover_rad_s"]
+        figure.suptitle(f"L(s) of {stem.replace('_', ' ')}, broken at the actuator input\n"
+                        f"gain margin {'-' if gm is None else f'{gm:+.3g} dB'}, phase margin "
+                        f"{'-' if pm is None else f'{pm:.3g} deg'} at {'-' if wc is None else f'{wc:.3g} rad/s'} "
+                        "(the highest gain crossover)", fontsize="medium")
+        for axis in figure.axes:
+            axis.set_title("")
+        path = out / f"{stem}_{kind}.png"
+        figure.savefig(path, dpi=150)
+        plt.close(figure)
+        written.append(path)
+    return written

@@ -67,7 +67,7 @@ def cmd_plot(args) -> int:
 
 def cmd_margins(args) -> int:
     from controllers import BUILTIN_CONTROLLERS, make_controller
-    from harness.assess.margins import CHANNELS, linear_margins, nonlinear_margins
+    from harness.assess.margins import CHANNELS, linear_margins, loop_figures, nonlinear_margins
     from harness.backend import make_backend
     from harness.cli.common import parse_assignments
 
@@ -96,7 +96,10 @@ def cmd_margins(args) -> int:
     report = {"point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
               "controller": controller.name, "channel": channel, "backend": args.backend, **figures}
     if hasattr(controller, "loop_transfer"):
-        report["linear"] = linear_margins(controller.loop_transfer(point, channel))
+        loop = controller.loop_transfer(point, channel)
+        report["linear"] = linear_margins(loop)
+        files = loop_figures(loop, Path(args.out), f"{controller.name}_{point.label}_{channel}", report["linear"])
+        report["linear"]["files"] = [str(p) for p in files]
     if args.json:
         print(json.dumps(json_safe(report), indent=2))
         return 0
@@ -214,6 +217,8 @@ def add_parsers(sub) -> None:
     add_point_options(margins, "cruise")
     margins.add_argument("--channel", default=None, help="elevator, aileron or rudder (default: the law's own)")
     margins.add_argument("--backend", default="native", help="native (default) or jsbsim, for the nonlinear search")
+    margins.add_argument("--out", default="margins", metavar="DIR",
+                         help="where a linear law's Bode and Nichols plots go (default ./margins)")
     margins.add_argument("--json", action="store_true", help="print one JSON object")
     margins.set_defaults(func=cmd_margins)
 
