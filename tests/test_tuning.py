@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 import pytest
 
 from harness.cli import main
@@ -31,3 +33,31 @@ def test_tuning_refuses_bad_input_in_one_sentence(capsys, arguments, message):
     assert main(["tune", "--controller", "do-smc-p", *arguments]) == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_robust_tuning_judges_a_design_on_its_worst_uncertainty_sample(capsys):
+    from harness.assess.tuning import design_costs
+    from controllers import make_controller
+    from harness.backend import make_backend
+    from harness.flight_points import point_by_name
+
+    points = [("cruise", point_by_name("cruise"))]
+    samples = [(("Mde", 0.7),), (("Mde", 1.3),)]
+    designs = np.array([[1.5]])
+
+    def costs(chosen):
+        return design_costs(lambda p: make_controller("do-smc-p", p), lambda s: make_backend("native", derivative_scales=s),
+                            designs, ["kp"], {}, points, "q-step", chosen)[0]
+
+    both = costs(samples)
+    assert both == pytest.approx(max(costs(samples[:1]), costs(samples[1:])))  # the worst sample's, computed alone
+    code = main(["tune", "--controller", "do-smc-p", "--param", "kp=0.5:3", "--budget", "20", "--samples", "2",
+                 "--derivatives", "Mde=0.3", "--points", "cruise", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and len(report["samples"]) == 2 and report["cost"] <= report["default_cost"]
+
+
+def test_robust_tuning_needs_samples_and_derivatives_together(capsys):
+    assert main(["tune", "--controller", "do-smc-p", "--param", "kp=0.5:3", "--samples", "4"]) == 2
+    assert "--samples 4 needs --derivatives" in capsys.readouterr().err

@@ -5,7 +5,11 @@ S x P cases of one controller instance with per-case parameters (controllers.bas
 cost of a design, the way the field's design optimisers set it (hard constraints first, then a soft
 objective among the designs that meet them; the worst case over the points):
 
-    cost(d) = max over points p of [ 1000 V(d, p) + J(d, p) ],     1e6 for a case that fails
+    cost(d) = max over cases c of [ 1000 V(d, c) + J(d, c) ],     1e6 for a case that fails
+
+the cases being the points, each with every uncertainty sample when robust tuning draws them (derivative
+scale factors drawn exactly as a sweep spec's [uncertainty] draws them, harness.sweep.spec), so that a
+design is judged on its worst point and sample:
 
     V = [Table 7.2 fails] + [steady-state error fails] + [civil fails] + (short-period level - 1)
     J = integral of |y - y_c| dt / (A W)  +  0.1 (mean elevator rate / 60 deg/s)
@@ -87,24 +91,35 @@ def case_cost(result, scenario, point_name: str, point: FlightPoint) -> float:
 
 
 def design_costs(make_controller, make_backend, designs: np.ndarray, names: list[str], fixed: dict,
-                 points: list[tuple[str, FlightPoint]], scenario_name: str) -> np.ndarray:
+                 points: list[tuple[str, FlightPoint]], scenario_name: str, samples: list[tuple] = ((),)) -> np.ndarray:
     """The cost of each design (columns of ``designs``, one row per tuned parameter): all designs at all
-    points as one batch, the worst point's cost each."""
+    points and uncertainty samples (each a tuple of (derivative, scale factor)) as one batch, the worst
+    case's cost each. ``make_backend(derivative_scales)`` builds the native plant for the batch."""
+    from harness.plant.aircraft_data import TABLE_QUANTITIES
+
     scenario = scenario_by_name(scenario_name)
-    n_designs, n_points = designs.shape[1], len(points)
-    params = {**fixed, **{name: np.repeat(designs[i], n_points) for i, name in enumerate(names)}}
+    combos = [(name, point, sample) for name, point in points for sample in samples]
+    n_designs, n_combos = designs.shape[1], len(combos)
+    params = {**fixed, **{name: np.repeat(designs[i], n_combos) for i, name in enumerate(names)}}
     controller = make_controller(params)
+    scales = None
+    if any(samples):
+        scales = np.ones((len(TABLE_QUANTITIES), n_designs * n_combos))
+        for case in range(n_designs * n_combos):
+            for quantity, factor in combos[case % n_combos][2]:
+                scales[TABLE_QUANTITIES.index(quantity), case] = factor
     duration_s = scenario.params["start_s"] + STEP_WINDOW_S + 0.5
-    results = simulate(make_backend(), controller, scenario, [p for _ in range(n_designs) for _, p in points],
+    results = simulate(make_backend(scales), controller, scenario, [p for _ in range(n_designs) for _, p, _ in combos],
                        duration_s=duration_s, fields=None)
-    cases = [(r, scenario, *points[i % n_points]) for i, r in enumerate(results)]
+    cases = [(r, scenario, *combos[i % n_combos][:2]) for i, r in enumerate(results)]
     costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, cores()))
     flat = np.array([c for share in costs for c in share])
-    return flat.reshape(n_designs, n_points).max(axis=1)
+    return flat.reshape(n_designs, n_combos).max(axis=1)
 
 
 def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], default: dict[str, float],
-         fixed: dict, points: list[tuple[str, FlightPoint]], scenario_name: str, budget: int, seed: int) -> Tuning:
+         fixed: dict, points: list[tuple[str, FlightPoint]], scenario_name: str, budget: int, seed: int,
+         samples: list[tuple] = ((),)) -> Tuning:
     """Differential evolution within ``bounds`` for about ``budget`` evaluations (designs), vectorised: each
     generation one batch. The default design seeds the population when it lies within the bounds."""
     from scipy.optimize import differential_evolution
@@ -118,7 +133,7 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
     def objective(x: np.ndarray) -> np.ndarray:
         nonlocal evaluations
         x = np.atleast_2d(x.T).T if x.ndim == 1 else x
-        costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name)
+        costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples)
         evaluations += x.shape[1]
         best = int(np.argmin(costs))
         history.append({"generation": len(history), "evaluations": evaluations, "best_cost": float(costs[best]),
@@ -131,7 +146,7 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
                                       seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
                                       x0=x0 if inside else None)
     default_cost = float(design_costs(make_controller, make_backend, x0[:, None], names, fixed, points,
-                                      scenario_name)[0])
+                                      scenario_name, samples)[0])
     best_cost = float(solution.fun)
     if best_cost > default_cost:
         raise HarnessError("The tuner found no design as good as the default; widen the bounds or the budget.")

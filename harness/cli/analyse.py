@@ -134,10 +134,12 @@ def cmd_tune(args) -> int:
     if not 10 <= args.budget <= 100_000:
         raise HarnessError(f"--budget {args.budget} is not accepted; give 10 to 100,000 evaluations.")
     make_controller(args.controller, fixed)  # refuse bad fixed parameters now, in one sentence
+    samples = _uncertainty(args.samples, args.derivatives, args.seed)
     default = {name: float(declared[name].default) for name in bounds}
     start = time.perf_counter()
-    result = tune(lambda params: make_controller(args.controller, params), lambda: make_backend("native"),
-                  bounds, default, fixed, points, args.scenario, args.budget, args.seed)
+    result = tune(lambda params: make_controller(args.controller, params),
+                  lambda scales: make_backend("native", derivative_scales=scales),
+                  bounds, default, fixed, points, args.scenario, args.budget, args.seed, samples)
     confirmed = {}
     for backend in ("native", "jsbsim"):  # the best design flown afresh, alone, on both backends
         controller = make_controller(args.controller, {**fixed, **result.best})
@@ -146,6 +148,7 @@ def cmd_tune(args) -> int:
         for (name, point), run in zip(points, runs):
             confirmed.setdefault(name, {})[backend] = case_verdicts(run, scenario, name, point) or {"status": run.status}
     report = {"controller": args.controller, "scenario": args.scenario, "points": [n for n, _ in points],
+              "samples": [dict(s) for s in samples if s],
               "bounds": bounds, "seed": args.seed, "best": result.best, "cost": result.cost,
               "default": default, "default_cost": result.default_cost, "evaluations": result.evaluations,
               "history": result.history, "verdicts": confirmed, "wall_time_s": time.perf_counter() - start}
@@ -157,12 +160,36 @@ def cmd_tune(args) -> int:
         return 0
     print(f"tuned {args.controller} on {args.scenario} at {', '.join(n for n, _ in points)}: "
           f"{result.evaluations} designs in {report['wall_time_s']:.0f} s")
-    print(f"  best    {result.best}  cost {result.cost:.4g}")
-    print(f"  default {default}  cost {result.default_cost:.4g}")
+    print(f"  best    {result.best}  cost {result.cost:.6g}")
+    print(f"  default {default}  cost {result.default_cost:.6g}")
     for name, by_backend in confirmed.items():
         for backend, v in by_backend.items():
             print(f"  {name:<10} {backend:<7} {v}")
     return 0
+
+
+def _uncertainty(samples: int, derivatives: str | None, seed: int) -> list[tuple]:
+    """The uncertainty samples of robust tuning, drawn as a sweep spec's [uncertainty] (Latin hypercube)."""
+    if samples == 0:
+        if derivatives:
+            raise HarnessError("--derivatives needs --samples N (N >= 1): how many uncertainty samples to draw.")
+        return [()]
+    if not derivatives:
+        raise HarnessError(f"--samples {samples} needs --derivatives NAME=FRACTION,... (e.g. Mde=0.2,Mq=0.2).")
+    from harness.sweep.spec import parse_spec
+
+    fractions = {}
+    for item in derivatives.split(","):
+        name, sep, value = item.partition("=")
+        try:
+            fractions[name.strip()] = float(value)
+        except ValueError:
+            raise HarnessError(f"--derivatives '{item}' is malformed; write NAME=FRACTION, e.g. Mde=0.2.") from None
+        if not sep:
+            raise HarnessError(f"--derivatives '{item}' is malformed; write NAME=FRACTION, e.g. Mde=0.2.")
+    spec = parse_spec({"sweep": {"name": "tune", "seed": seed},
+                       "uncertainty": {"samples": samples, "method": "lhs", "derivatives": fractions}}, text="tune")
+    return [spec.scales(j) for j in range(samples)]
 
 
 def _write_history(out: Path, history: list[dict]) -> None:
@@ -231,6 +258,9 @@ def add_parsers(sub) -> None:
     tune.add_argument("--scenario", default="q-step", help="the command flown (default q-step)")
     tune.add_argument("--budget", type=int, default=200, help="designs to evaluate (default 200)")
     tune.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
+    tune.add_argument("--samples", type=int, default=0, help="robust design: uncertainty samples per point (default 0)")
+    tune.add_argument("--derivatives", default=None, metavar="NAME=FRACTION,...",
+                      help="derivatives scaled within +-FRACTION in those samples, e.g. Mde=0.2,Mq=0.2")
     tune.add_argument("--out", default=None, metavar="DIR", help="write history.csv and history.png into DIR")
     tune.add_argument("--json", action="store_true", help="print one JSON object")
     tune.set_defaults(func=cmd_tune)
