@@ -7,7 +7,11 @@ What a user drives is here, imported on first use (so that commands that simulat
     results = harness.simulate(backend, controller, harness.scenario_by_name("q-step"),
                                [harness.point_by_name("cruise")])
 
-The core is flat (state, backend, runner, metrics, scenarios, flight_points, linear, containment) and
+Many controllers, scenarios and points in one lockstep batch: ``harness.simulate_groups(backend,
+[harness.Group(controller, scenario, points), ...])``.
+
+The core is flat (state, backend, runner, results, metrics, scenarios, flight_points, linear,
+containment, parallel) and
 the layers are subpackages: ``plant`` (the CR-2144 data, atmosphere, equations of motion, actuators,
 turbulence, the native backend), ``jsbsim`` (the JSBSim twin, script replay, the cross-check),
 ``assess`` (criteria, campaigns, grading, figures, report, claims), ``sweep`` (spec, run, store,
@@ -23,6 +27,8 @@ __version__ = "0.1.0"
 # public name -> module that defines it
 _PUBLIC = {
     "simulate": "harness.runner",
+    "simulate_groups": "harness.runner",
+    "Group": "harness.runner",
     "Result": "harness.results",
     "make_backend": "harness.backend",
     "Backend": "harness.backend",
