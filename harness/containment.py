@@ -126,9 +126,10 @@ def wait_any(children: list[Child], timeout_s: float = 1.0) -> None:
         wait(waitables, timeout=timeout_s)
 
 
-def run_contained(function, args: tuple = (), time_limit_s: float | None = None) -> Outcome:
-    """Run ``function(*args)`` in a child and wait for its outcome; Ctrl-C kills the child and propagates."""
-    child = Child(function, args, time_limit_s)
+def run_contained(function, args: tuple = (), time_limit_s: float | None = None, daemon: bool = True) -> Outcome:
+    """Run ``function(*args)`` in a child and wait for its outcome; Ctrl-C kills the child and propagates.
+    ``daemon=False`` lets the function deal work to children of its own (harness.parallel)."""
+    child = Child(function, args, time_limit_s, daemon)
     try:
         while (outcome := child.poll()) is None:
             wait_any([child])

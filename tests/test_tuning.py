@@ -60,3 +60,26 @@ def test_robust_tuning_judges_a_design_on_its_worst_uncertainty_sample(capsys):
 def test_robust_tuning_needs_samples_and_derivatives_together(capsys):
     assert main(["tune", "--controller", "do-smc-p", "--param", "kp=0.5:3", "--samples", "4"]) == 2
     assert "--samples 4 needs --derivatives" in capsys.readouterr().err
+
+
+def test_a_generation_costs_the_same_as_per_case_parameters_or_one_instance_per_design():
+    from controllers import make_controller
+    from harness.assess.tuning import design_costs
+    from harness.backend import make_backend
+    from harness.flight_points import point_by_name
+
+    designs = np.array([[0.8, 1.5, 3.0]])
+    args = (lambda p: make_controller("do-smc-p", p), lambda s: make_backend("native", derivative_scales=s), designs,
+            ["kp"], {}, [("cruise", point_by_name("cruise")), ("approach", point_by_name("approach"))], "q-step")
+    assert np.array_equal(design_costs(*args, per_case=True), design_costs(*args, per_case=False))
+
+
+@pytest.mark.slow
+def test_an_outside_plug_in_is_tuned_as_a_thesis_law_is(capsys):
+    from pathlib import Path
+
+    plug_in = Path(__file__).resolve().parents[1] / "examples" / "lqr_pitch" / "lqr_pitch" / "__init__.py"
+    code = main(["tune", "--controller", f"{plug_in}:LQRPitchRate", "--param", "q_weight=2:80", "--budget", "20",
+                 "--points", "cruise,approach", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0 and report["cost"] <= report["default_cost"] and 2 <= report["best"]["q_weight"] <= 80

@@ -35,7 +35,7 @@ from harness.flight_points import FlightPoint
 from harness.parallel import cores, map_forked, shares
 from harness.plant.actuators import actuator_specs
 from harness.results import result_metrics
-from harness.runner import simulate
+from harness.runner import Group, simulate_groups
 from harness.scenarios import scenario_by_name
 
 FAILURE_COST = 1e6
@@ -91,17 +91,26 @@ def case_cost(result, scenario, point_name: str, point: FlightPoint) -> float:
 
 
 def design_costs(make_controller, make_backend, designs: np.ndarray, names: list[str], fixed: dict,
-                 points: list[tuple[str, FlightPoint]], scenario_name: str, samples: list[tuple] = ((),)) -> np.ndarray:
+                 points: list[tuple[str, FlightPoint]], scenario_name: str, samples: list[tuple] = ((),),
+                 per_case: bool = True) -> np.ndarray:
     """The cost of each design (columns of ``designs``, one row per tuned parameter): all designs at all
     points and uncertainty samples (each a tuple of (derivative, scale factor)) as one batch, the worst
-    case's cost each. ``make_backend(derivative_scales)`` builds the native plant for the batch."""
+    case's cost each. ``make_backend(derivative_scales)`` builds the native plant for the batch. With
+    ``per_case`` one controller instance holds every design as per-case parameters (the thesis's laws);
+    without, each design is an instance of its own, all in the same lockstep batch (a plug-in's law
+    need not be written for arrays)."""
     from harness.plant.aircraft_data import TABLE_QUANTITIES
 
     scenario = scenario_by_name(scenario_name)
     combos = [(name, point, sample) for name, point in points for sample in samples]
     n_designs, n_combos = designs.shape[1], len(combos)
-    params = {**fixed, **{name: np.repeat(designs[i], n_combos) for i, name in enumerate(names)}}
-    controller = make_controller(params)
+    batch_points = [p for _, p, _ in combos]
+    if per_case:
+        params = {**fixed, **{name: np.repeat(designs[i], n_combos) for i, name in enumerate(names)}}
+        groups = [Group(make_controller(params), scenario, batch_points * n_designs)]
+    else:
+        groups = [Group(make_controller({**fixed, **{name: float(designs[i, j]) for i, name in enumerate(names)}}),
+                        scenario, batch_points) for j in range(n_designs)]
     scales = None
     if any(samples):
         scales = np.ones((len(TABLE_QUANTITIES), n_designs * n_combos))
@@ -109,8 +118,7 @@ def design_costs(make_controller, make_backend, designs: np.ndarray, names: list
             for quantity, factor in combos[case % n_combos][2]:
                 scales[TABLE_QUANTITIES.index(quantity), case] = factor
     duration_s = scenario.params["start_s"] + STEP_WINDOW_S + 0.5
-    results = simulate(make_backend(scales), controller, scenario, [p for _ in range(n_designs) for _, p, _ in combos],
-                       duration_s=duration_s, fields=None)
+    results = [r for group in simulate_groups(make_backend(scales), groups, duration_s=duration_s) for r in group]
     cases = [(r, scenario, *combos[i % n_combos][:2]) for i, r in enumerate(results)]
     costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, cores()))
     flat = np.array([c for share in costs for c in share])
@@ -119,7 +127,7 @@ def design_costs(make_controller, make_backend, designs: np.ndarray, names: list
 
 def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], default: dict[str, float],
          fixed: dict, points: list[tuple[str, FlightPoint]], scenario_name: str, budget: int, seed: int,
-         samples: list[tuple] = ((),)) -> Tuning:
+         samples: list[tuple] = ((),), per_case: bool = True) -> Tuning:
     """Differential evolution within ``bounds`` for about ``budget`` evaluations (designs), vectorised: each
     generation one batch. The default design seeds the population when it lies within the bounds."""
     from scipy.optimize import differential_evolution
@@ -133,7 +141,7 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
     def objective(x: np.ndarray) -> np.ndarray:
         nonlocal evaluations
         x = np.atleast_2d(x.T).T if x.ndim == 1 else x
-        costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples)
+        costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples, per_case)
         evaluations += x.shape[1]
         best = int(np.argmin(costs))
         history.append({"generation": len(history), "evaluations": evaluations, "best_cost": float(costs[best]),
@@ -146,7 +154,7 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
                                       seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
                                       x0=x0 if inside else None)
     default_cost = float(design_costs(make_controller, make_backend, x0[:, None], names, fixed, points,
-                                      scenario_name, samples)[0])
+                                      scenario_name, samples, per_case)[0])
     best_cost = float(solution.fun)
     if best_cost > default_cost:
         raise HarnessError("The tuner found no design as good as the default; widen the bounds or the budget.")

@@ -115,7 +115,7 @@ def cmd_margins(args) -> int:
 def cmd_tune(args) -> int:
     import time
 
-    from controllers import make_controller
+    from controllers import BUILTIN_CONTROLLERS, make_controller
     from controllers.loading import resolve_controller
     from harness.assess.tuning import case_verdicts, parse_bounds, tune
     from harness.backend import make_backend
@@ -137,9 +137,22 @@ def cmd_tune(args) -> int:
     samples = _uncertainty(args.samples, args.derivatives, args.seed)
     default = {name: float(declared[name].default) for name in bounds}
     start = time.perf_counter()
-    result = tune(lambda params: make_controller(args.controller, params),
-                  lambda scales: make_backend("native", derivative_scales=scales),
-                  bounds, default, fixed, points, args.scenario, args.budget, args.seed, samples)
+    builtin = args.controller in BUILTIN_CONTROLLERS
+
+    def search():
+        return tune(lambda params: make_controller(args.controller, params),
+                    lambda scales: make_backend("native", derivative_scales=scales),
+                    bounds, default, fixed, points, args.scenario, args.budget, args.seed, samples, per_case=builtin)
+
+    if builtin:
+        result = search()
+    else:  # outside code runs in a child process: nothing it does can take the harness down
+        from harness.containment import run_contained
+
+        outcome = run_contained(search, daemon=False)  # its generations are graded on every core
+        if outcome.failure is not None:
+            raise HarnessError(f"Controller '{args.controller}' stopped the tuning: {outcome.failure}.")
+        result = outcome.value
     confirmed = {}
     for backend in ("native", "jsbsim"):  # the best design flown afresh, alone, on both backends
         controller = make_controller(args.controller, {**fixed, **result.best})
