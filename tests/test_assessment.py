@@ -192,3 +192,13 @@ def test_the_report_in_a_real_browser_decodes_every_image_and_shows_the_scorecar
     check = json.loads(html.unescape(found.group(1)))
     assert check["images"] == check["decoded"] == len(list(report.glob("*.png")))
     assert check["top"] is not None and 0 <= check["top"] < check["screen"]  # the scorecard on the first screen
+
+
+def test_the_lateral_laws_get_equivalent_roll_and_dutch_roll_modes():
+    from harness.assess.grading import grade
+
+    graded = grade(["ndi-lateral"], run_campaigns(["ndi-lateral"], lambda turbulent, seed: NativeBackend()))
+    rolls, yaws = graded[graded["scenario"] == "p-step"], graded[graded["scenario"] == "r-step"]
+    assert len(rolls) == len(yaws) == 4
+    assert rolls["roll_time_constant_s"].between(0.01, 3.0).all() and rolls["roll_mode_level"].isin([1, 2]).all()
+    assert (yaws["dutch_roll_zeta"] > 0).all() and yaws["dutch_roll_level"].between(1, 4).all()

@@ -169,3 +169,11 @@ def test_dropback_of_a_known_transfer_function():
 
 def test_cstar_blend():
     assert criteria.cstar(1.0, 0.01) == pytest.approx(1.0 + 400.0 / 32.174 * 0.01)
+
+
+def test_the_equivalent_roll_mode_fit_recovers_a_first_order_response_with_delay():
+    t = np.arange(0.0, 10.0001, 0.01)
+    y = np.where(t >= 0.12, 0.9 * (1.0 - np.exp(-(t - 0.12) / 0.65)), 0.0)  # K 0.9, T 0.65 s, delay 0.12 s
+    time_constant, rms = criteria.fit_roll_mode(t, y)
+    assert time_constant == pytest.approx(0.65, rel=1e-6) and rms < 1e-9
+    assert criteria.roll_mode_level(time_constant) == 1

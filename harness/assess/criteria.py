@@ -275,6 +275,24 @@ def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0) -> E
                             float(np.sqrt(np.mean(solution.fun**2))))
 
 
+def fit_roll_mode(time_s, p_normalised, fit_window_s: float = 10.0) -> tuple[float, float]:
+    """The equivalent roll mode of a roll-rate step normalised by its command (from the step): a first-order
+    K (1 - exp(-(t - tau) / T)) after a delay tau, least squares over the first ``fit_window_s``; returns
+    (T in s, rms error)."""
+    t = np.asarray(time_s, float)
+    t = t - t[0]
+    y = np.asarray(p_normalised, float)
+    keep = t <= fit_window_s
+    t, y = t[keep], y[keep]
+
+    def residual(params):
+        gain, time_constant, delay = params
+        return np.where(t >= delay, gain * (1.0 - np.exp(-np.clip(t - delay, 0.0, None) / time_constant)), 0.0) - y
+
+    solution = least_squares(residual, [1.0, 0.5, 0.05], bounds=([1e-3, 0.01, 0.0], [1e3, 30.0, 0.5]))
+    return float(solution.x[1]), float(np.sqrt(np.mean(solution.fun**2)))
+
+
 def delay_level(delay_s: float) -> int:
     """MIL-F-8785C Table XIV: equivalent time delay 0.10, 0.20, 0.25 s."""
     return _level([delay_s <= 0.10, delay_s <= 0.20, delay_s <= 0.25])

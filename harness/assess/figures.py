@@ -184,11 +184,13 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     return path
 
 
-def lateral_windows_chart(bare: pd.DataFrame, path: Path) -> Path:
-    """The bare aircraft's lateral-directional modes at the points (``grading.open_loop_levels``) on
-    MIL-F-8785C's Class III windows: Dutch-roll damping against frequency on the Level regions of Table VI
-    (one panel per category present, the regions evaluated from criteria.dutch_roll_level), and the roll-mode
-    time constants against Table VII's 1.4, 3 and 10 s."""
+def lateral_windows_chart(bare: pd.DataFrame, path: Path, laws: pd.DataFrame | None = None) -> Path:
+    """The lateral-directional modes on MIL-F-8785C's Class III windows: Dutch-roll damping against
+    frequency on the Level regions of Table VI (one panel per category present, the regions evaluated from
+    criteria.dutch_roll_level), and roll-mode time constants against Table VII's 1.4, 3 and 10 s. Black
+    dots and bars: the bare aircraft at the points (``grading.open_loop_levels``); coloured markers: the
+    lateral laws' equivalent modes (``laws``, graded rows with ``dutch_roll_zeta`` or
+    ``roll_time_constant_s``: fits to their r- and p-steps)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,7 +200,12 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path) -> Path:
 
     categories = list(dict.fromkeys(bare["category"]))
     fig, axes = plt.subplots(1, len(categories) + 1, figsize=(5.0 * (len(categories) + 1), 4.6), squeeze=False)
-    omega, zeta = np.meshgrid(np.linspace(0.05, 2.5, 250), np.linspace(0.0, 0.4, 250))
+    fitted_modes = laws[laws["dutch_roll_zeta"].notna()] if laws is not None and "dutch_roll_zeta" in laws else None
+    top_zeta, top_omega = 0.4, 2.5
+    if fitted_modes is not None and len(fitted_modes):
+        top_zeta = max(top_zeta, 1.1 * float(fitted_modes["dutch_roll_zeta"].max()))
+        top_omega = max(top_omega, 1.1 * float(fitted_modes["dutch_roll_omega_rad_s"].max()))
+    omega, zeta = np.meshgrid(np.linspace(0.05, top_omega, 250), np.geomspace(0.005, top_zeta, 400))
     for ax, category in zip(axes[0], categories):
         levels = np.vectorize(lambda w, z: criteria.dutch_roll_level(z, w, category))(omega, zeta)
         ax.pcolormesh(omega, zeta, levels, cmap=ListedColormap(LEVEL_COLOURS),
@@ -208,6 +215,20 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path) -> Path:
         for _, row in rows.iterrows():
             ax.annotate(row["point"], (row["dutch_roll_omega_rad_s"], row["dutch_roll_zeta"]),
                         textcoords="offset points", xytext=(5, 4), fontsize="small")
+        if fitted_modes is not None:
+            fitted = fitted_modes[fitted_modes["point"].isin(rows["point"])]
+            for i, (_, row) in enumerate(fitted.iterrows()):
+                ax.plot(row["dutch_roll_omega_rad_s"], row["dutch_roll_zeta"], "osD^v<>p"[i % 8], markersize=7,
+                        markeredgecolor="black", color=plt.cm.tab10(i % 10), label=f"{row['series']} ({row['point']})")
+            if len(fitted):
+                ax.legend(fontsize="x-small", loc="upper left", title="laws (r-step fits)", title_fontsize="x-small")
+        if ax is axes[0][0]:
+            if ax.get_legend() is not None:
+                ax.add_artist(ax.get_legend())
+            ax.legend(handles=[Patch(color=c, label=label) for c, label in
+                               zip(LEVEL_COLOURS, ("Level 1", "Level 2", "Level 3", "worse"))],
+                      fontsize="x-small", loc="upper right")
+        ax.set_yscale("log")
         ax.set_xlabel("Dutch-roll frequency (rad/s)")
         ax.set_ylabel("Dutch-roll damping ratio")
         ax.set_title(f"Dutch roll, Category {category} (Table VI)", fontsize="medium")
@@ -217,13 +238,18 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path) -> Path:
         ax.axhline(limit, color="grey", linestyle=":", linewidth=1)
         ax.annotate(f"Level {level} limit {limit:g} s", (0, limit), xytext=(2, 2), textcoords="offset points",
                     fontsize="x-small")
+    if laws is not None and "roll_time_constant_s" in laws:
+        fitted = laws[laws["roll_time_constant_s"].notna() & laws["point"].isin(bare["point"])]
+        order = list(bare["point"])
+        for i, (_, row) in enumerate(fitted.iterrows()):
+            ax.plot(order.index(row["point"]) + 0.25, row["roll_time_constant_s"], "osD^v<>p"[i % 8],
+                    markeredgecolor="black", color=plt.cm.tab10(i % 10), label=f"{row['series']} ({row['point']})")
+        if len(fitted):
+            ax.legend(fontsize="x-small", loc="upper right", title="laws (p-step fits)", title_fontsize="x-small")
     ax.set_ylabel("roll-mode time constant (s)")
     ax.set_title("Roll mode (Table VII)", fontsize="medium")
-    axes[0][0].legend(handles=[Patch(color=c, label=label) for c, label in
-                               zip(LEVEL_COLOURS, ("Level 1", "Level 2", "Level 3", "worse"))], fontsize="x-small",
-                      loc="upper right")
-    fig.suptitle("The bare aircraft's lateral-directional modes on MIL-F-8785C Class III (linearised native plant)",
-                 fontsize="medium")
+    fig.suptitle("Lateral-directional modes on MIL-F-8785C Class III: the bare aircraft (black, linearised native "
+                 "plant) and the lateral laws' equivalent modes", fontsize="medium")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)

@@ -94,11 +94,24 @@ def _graded_row(row: dict, case) -> dict:
 
 
 def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:
-    """The LOES grade of a q-step series (nothing for other scenarios or under turbulence)."""
-    if series.scenario != "q-step" or series.turbulence:
+    """The equivalent-system grade of a step without turbulence: the short-period LOES of a q-step; the
+    closed loop's equivalent roll mode of a p-step (a first-order fit, MIL-F-8785C Table VII); its
+    equivalent Dutch roll of an r-step (the LOES form fitted to r, Table VI). Nothing for other runs."""
+    if series.turbulence or series.scenario not in ("q-step", "p-step", "r-step"):
         return {}
-    return equivalent_system_grade(data["time_s"][inside].to_numpy(), data[signal][inside].to_numpy(), amplitude,
-                                   point, point_name)
+    time_s, response = data["time_s"][inside].to_numpy(), data[signal][inside].to_numpy()
+    if series.scenario == "q-step":
+        return equivalent_system_grade(time_s, response, amplitude, point, point_name)
+    y = (response - response[0]) / amplitude
+    if not np.all(np.isfinite(y)) or len(time_s) < 100:
+        return {}
+    if series.scenario == "p-step":
+        time_constant, rms = criteria.fit_roll_mode(time_s, y)
+        return {"roll_time_constant_s": time_constant, "roll_fit_rms": rms,
+                "roll_mode_level": criteria.roll_mode_level(time_constant)}
+    fit = criteria.fit_equivalent_system(time_s, y)
+    return {"dutch_roll_zeta": fit.zeta, "dutch_roll_omega_rad_s": fit.omega_rad_s, "dutch_roll_fit_rms": fit.rms_error,
+            "dutch_roll_level": criteria.dutch_roll_level(fit.zeta, fit.omega_rad_s, flight_phase_category(point_name))}
 
 
 def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, point_name: str) -> dict:

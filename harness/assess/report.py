@@ -45,9 +45,9 @@ SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's point
 
 HQ_TEXT = ("Handling-quality windows: each series' equivalent-system damping and CAP at the points of a flight-phase "
            "category, on MIL-F-8785C's Level 1-3 regions for Class III (Category B: climb, cruise, descent; C: "
-           "approach), the regions drawn from the graded criteria themselves; then the bare aircraft's Dutch roll "
-           "and roll mode on Tables VI and VII (no closed-loop lateral equivalent system is fitted, so the laws' "
-           "lateral modes are not drawn).")
+           "approach), the regions drawn from the graded criteria themselves; then the Dutch roll and roll mode "
+           "on Tables VI and VII: the bare aircraft's, and the lateral laws' equivalent modes (a Dutch-roll LOES "
+           "fitted to each r-step, a first-order roll mode to each p-step; ndi-lateral flies them at cruise).")
 
 
 def plant_description(runs: CampaignRuns) -> str:
@@ -151,7 +151,8 @@ def draw_figures(names, runs: CampaignRuns, out: Path, graded: pd.DataFrame | No
             jobs.append(("scorecard", lambda category=category, points=points: handling_qualities_chart(
                 card, category, points, out / f"handling_qualities_category_{category}.png")))
     if not card.empty:
-        jobs.append(("scorecard", lambda: lateral_windows_chart(open_loop_levels(), out / "lateral_directional_bare.png")))
+        jobs.append(("scorecard", lambda: lateral_windows_chart(open_loop_levels(), out / "lateral_directional.png",
+                                                                graded)))
     for name in names:
         campaign, stem = CAMPAIGNS[name], file_stem(name)
         jobs.append((name, lambda name=name, stem=stem: campaign_figure(name, runs, out / f"{stem}.png")))
