@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.results import Result
+from harness.units import readable_unit
 
 
 def _pyplot():
@@ -66,15 +67,6 @@ def plot_result(result: Result, path: Path) -> Path:
     return path
 
 
-def _in_units(name: str) -> tuple[str, str, float]:
-    """A signal's label, unit and scale to the units a person reads (rad -> deg, rad/s -> deg/s)."""
-    for suffix, unit, scale in (("_rad_s", "deg/s", _DEG), ("_rad", "deg", _DEG), ("_fps", "ft/s", 1.0),
-                                ("_ft", "ft", 1.0), ("_g", "g", 1.0)):
-        if name.endswith(suffix):
-            return name.removesuffix(suffix), unit, scale
-    return name, "", 1.0
-
-
 def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> Path:
     """One panel per compared signal, in degrees, deg/s, ft/s or ft: native solid, JSBSim dashed, and their
     difference (right axis, red)."""
@@ -90,7 +82,7 @@ def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> P
         x_native, x_jsbsim = aligned(native.data[name].to_numpy(), jsbsim.data[name].to_numpy(),
                                      name not in SURFACE_SIGNALS)
         times = t[: len(x_native)]
-        label, unit, scale = _in_units(name)
+        label, unit, scale = readable_unit(name)
         ax.plot(times, x_native * scale, label="native")
         ax.plot(times, x_jsbsim * scale, "--", label="JSBSim")
         twin = ax.twinx()
@@ -145,7 +137,7 @@ def plot_overlay(paths: list[Path], signals: tuple[str, ...], out: Path, strict:
     rows = -(-len(shown) // columns)
     fig, axes = plt.subplots(rows, columns, figsize=(7.0 * columns, 3.0 * rows + 0.6), squeeze=False, sharex=True)
     for ax, signal in zip(axes.flat, shown):
-        label, unit, scale = _in_units(signal)
+        label, unit, scale = readable_unit(signal)
         for path, data in runs.items():
             ax.plot(data["time_s"], data[signal] * scale, label=path.stem, linewidth=1.2)
         ax.set_ylabel(f"{label} ({unit})" if unit else label)

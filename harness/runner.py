@@ -25,7 +25,7 @@ from harness.flight_points import FlightPoint
 from harness.results import Result, case_result, per_case
 from harness.scenarios import Scenario
 from harness.state import COMMAND_FIELDS, STATE_FIELDS, STATE_INDEX, ControllerLike, State, Surfaces, sample_time_s
-from harness.units import RAD_PER_DEG
+from harness.units import RAD_PER_DEG, readable_unit
 
 # Physical bounds beyond which a case is called diverged: |value| <= bound, or low <= value <= high.
 DIVERGENCE_BOUNDS = {
@@ -78,18 +78,11 @@ def _out_of_bounds(name: str, array: np.ndarray) -> np.ndarray:
 _WATCHED = (*DIVERGENCE_BOUNDS, "u_fps", "v_fps", "w_fps")
 
 
-_UNITS = (("_rad_s", "deg/s", 1.0 / RAD_PER_DEG), ("_rad", "deg", 1.0 / RAD_PER_DEG), ("_fps", "ft/s", 1.0),
-          ("_ft", "ft", 1.0))
-
-
 def divergence_reason(name: str, value: float) -> str:
     """Why a value stops its case, in the units a person reads: 'alpha 45.3 deg is beyond the physical
     bound of +-45 deg', 'tas 2100 ft/s is beyond the physical bound of 50 to 2000 ft/s'."""
-    label, unit, scale = name, "", 1.0
-    for suffix, unit_name, factor in _UNITS:
-        if name.endswith(suffix):
-            label, unit, scale = name.removesuffix(suffix), f" {unit_name}", factor
-            break
+    label, unit, scale = readable_unit(name)
+    unit = f" {unit}" if unit else ""
     bound = DIVERGENCE_BOUNDS[name]
     limits = (f"{bound[0] * scale:,.6g} to {bound[1] * scale:,.6g}" if isinstance(bound, tuple)
               else f"+-{bound * scale:,.6g}")

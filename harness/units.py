@@ -12,3 +12,16 @@ G0_FPS2 = G0_M_S2 * FT_PER_M
 EARTH_RADIUS_M = 6356766.0  # radius behind the 1976 standard's geopotential altitude
 
 RAD_PER_DEG = math.pi / 180.0
+
+# a field's unit suffix -> the unit a person reads and the factor to it (rad -> deg, rad/s -> deg/s)
+_READABLE = (("_rad_s2", "rad/s^2", 1.0), ("_rad_s", "deg/s", 1.0 / RAD_PER_DEG), ("_rad", "deg", 1.0 / RAD_PER_DEG),
+             ("_fps", "ft/s", 1.0), ("_ft", "ft", 1.0), ("_g", "g", 1.0))
+
+
+def readable_unit(name: str) -> tuple[str, str, float]:
+    """A field's name without its unit suffix, the unit a person reads, and the factor to it:
+    ``q_rad_s`` -> ("q", "deg/s", 57.3); ("mach", "", 1.0) for a field without a unit."""
+    for suffix, unit, scale in _READABLE:
+        if name.endswith(suffix):
+            return name.removesuffix(suffix), unit, scale
+    return name, "", 1.0

@@ -12,8 +12,8 @@ from harness.assess import criteria
 from harness.assess.campaigns import CAMPAIGNS, CampaignRuns
 from harness.plant.atmosphere import gravity_fps2
 from harness.scenarios import scenario_by_name
+from harness.units import RAD_PER_DEG, readable_unit
 
-DEG = math.pi / 180.0
 
 
 def _panels(campaign) -> list[tuple[str, str, object]]:
@@ -22,17 +22,6 @@ def _panels(campaign) -> list[tuple[str, str, object]]:
     p- and r-steps), and per value of that parameter (ndi-design-points: design point x test point)."""
     return list(dict.fromkeys((p, s.scenario, dict(s.params).get(campaign.small_multiples))
                               for s in campaign.series for p in s.points))
-
-
-def _axis_label(column: str) -> str:
-    for suffix, unit in (("_rad_s2", "rad/s^2"), ("_rad_s", "deg/s"), ("_rad", "deg")):
-        if column.endswith(suffix):
-            return f"{column.removesuffix(suffix)} ({unit})"
-    return column
-
-
-def _scale(column: str) -> float:
-    return 1 / DEG if column.endswith(("_rad_s", "_rad")) and not column.endswith("_rad_s2") else 1.0
 
 
 def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: str | None = None,
@@ -61,7 +50,7 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
     for ax, (point_name, scenario_name, value) in zip(axes.flat, panels):
         scenario = scenario_by_name(scenario_name)
         column = signal_column or scenario.tracking.signal
-        scale = _scale(column)
+        signal_label, unit, scale = readable_unit(column)
         members = [s for s in campaign.series if s.scenario == scenario_name and point_name in s.points
                    and dict(s.params).get(campaign.small_multiples) == value]
         for series in members:
@@ -73,9 +62,9 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
         first = members[0]
         d = runs.results[first.key()][first.points.index(point_name)].data
         if signal_column is None:
-            ax.plot(d["time_s"], d[scenario.tracking.command] / DEG, "k--", linewidth=1.0, label="command")
+            ax.plot(d["time_s"], d[scenario.tracking.command] / RAD_PER_DEG, "k--", linewidth=1.0, label="command")
             if scenario.shape == "step":
-                amplitude = scenario.amplitude_rad() / DEG
+                amplitude = scenario.amplitude_rad() / RAD_PER_DEG
                 ax.axhspan(amplitude * 0.95, amplitude * 1.05, color="grey", alpha=0.15, label="5 % band")
                 if scenario_name == "q-step":
                     ax.axhline(amplitude * (1 + criteria.TABLE_7_2_LIMITS["overshoot_ss_pct"] / 100), color="tab:red",
@@ -85,7 +74,7 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
             title = f"{campaign.small_multiples.replace('_', ' ')} {value}: flown at {point_name}"
         ax.set_title(title, fontsize="medium")
         ax.set_xlabel("time (s)")
-        ax.set_ylabel(_axis_label(column))
+        ax.set_ylabel(f"{signal_label} ({unit})" if unit else signal_label)
         ax.grid(True, alpha=0.3)
     for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
