@@ -127,6 +127,23 @@ def cstar_figure(runs: CampaignRuns, campaign_name: str, path: Path) -> Path:
 
 
 LEVEL_COLOURS = ("#b7e4b7", "#fff0a8", "#ffc9a0", "#f4a6a6")  # Levels 1, 2, 3 and worse
+LEVEL_NAMES = ("Level 1", "Level 2", "Level 3", "worse")
+
+
+def level_colours() -> dict:
+    """The colour map and norm (as plotting keywords) that draw a level 1-4 in LEVEL_COLOURS."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    return {"cmap": ListedColormap(LEVEL_COLOURS), "norm": BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4)}
+
+
+def level_legend(ax, **options):
+    """A legend of the level regions on ``ax``, kept beside the legend it already has."""
+    from matplotlib.patches import Patch
+
+    if ax.get_legend() is not None:
+        ax.add_artist(ax.get_legend())
+    return ax.legend(handles=[Patch(color=c, label=n) for c, n in zip(LEVEL_COLOURS, LEVEL_NAMES)], **options)
 
 
 def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str], path: Path) -> Path:
@@ -138,8 +155,6 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import BoundaryNorm, ListedColormap
-    from matplotlib.patches import Patch
 
     from harness.assess.grading import n_alpha_at
     from harness.flight_points import parse_point
@@ -148,12 +163,11 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     zeta, cap = np.meshgrid(np.geomspace(0.03, 8.0, 300), np.geomspace(3e-4, 50.0, 300))
     levels = np.vectorize(lambda z, c: criteria.short_period_level(z, math.sqrt(c * n_alpha), n_alpha, category))(zeta, cap)
     fig, ax = plt.subplots(figsize=(11, 6.5))
-    ax.pcolormesh(zeta, cap, levels, cmap=ListedColormap(LEVEL_COLOURS), norm=BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4),
-                  shading="auto")
+    ax.pcolormesh(zeta, cap, levels, shading="auto", **level_colours())
     shown = card[card["point"].isin(points) & card["loes_zeta"].notna()]
     markers = "osD^v<>pPX*h"
     for i, (name, rows) in enumerate(shown.groupby("series", sort=False)):
-        (dots,) = ax.plot(rows["loes_zeta"], rows["loes_cap_1_s2"], markers[i % len(markers)], markersize=7,
+        ax.plot(rows["loes_zeta"], rows["loes_cap_1_s2"], markers[i % len(markers)], markersize=7,
                           markeredgecolor="black", label=name, color=plt.cm.tab20(i % 20))
         for _, row in rows.iterrows():
             ax.annotate(row["point"][:2], (row["loes_zeta"], row["loes_cap_1_s2"]), textcoords="offset points",
@@ -163,9 +177,8 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     ax.set_xlabel("short-period damping ratio of the fitted equivalent system")
     ax.set_ylabel("CAP = omega_sp^2 / (n/alpha) (1/s^2)")
     ax.set_title(f"MIL-F-8785C Class III, Category {category}: {', '.join(points)} (n/alpha {n_alpha:.3g} g/rad)")
-    regions = [Patch(color=c, label=label) for c, label in zip(LEVEL_COLOURS, ("Level 1", "Level 2", "Level 3", "worse"))]
-    first = ax.legend(handles=regions, loc="upper left", fontsize="small", title="region")
-    ax.add_artist(first)
+    ax.add_artist(level_legend(ax, loc="upper left", fontsize="small", title="region"))
+    # the series legend stays the axes' own, so that the layout makes room for it beside the chart
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small", title="series (point: cl, cr, de, ap)")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
@@ -184,8 +197,6 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path, laws: pd.DataFrame | N
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import BoundaryNorm, ListedColormap
-    from matplotlib.patches import Patch
 
     categories = list(dict.fromkeys(bare["category"]))
     fig, axes = plt.subplots(1, len(categories) + 1, figsize=(5.0 * (len(categories) + 1), 4.6), squeeze=False)
@@ -197,8 +208,7 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path, laws: pd.DataFrame | N
     omega, zeta = np.meshgrid(np.linspace(0.05, top_omega, 250), np.geomspace(0.005, top_zeta, 400))
     for ax, category in zip(axes[0], categories):
         levels = np.vectorize(lambda w, z: criteria.dutch_roll_level(z, w, category))(omega, zeta)
-        ax.pcolormesh(omega, zeta, levels, cmap=ListedColormap(LEVEL_COLOURS),
-                      norm=BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4), shading="auto")
+        ax.pcolormesh(omega, zeta, levels, shading="auto", **level_colours())
         rows = bare[bare["category"] == category]
         ax.plot(rows["dutch_roll_omega_rad_s"], rows["dutch_roll_zeta"], "ko")
         for _, row in rows.iterrows():
@@ -212,11 +222,7 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path, laws: pd.DataFrame | N
             if len(fitted):
                 ax.legend(fontsize="x-small", loc="upper left", title="laws (r-step fits)", title_fontsize="x-small")
         if ax is axes[0][0]:
-            if ax.get_legend() is not None:
-                ax.add_artist(ax.get_legend())
-            ax.legend(handles=[Patch(color=c, label=label) for c, label in
-                               zip(LEVEL_COLOURS, ("Level 1", "Level 2", "Level 3", "worse"))],
-                      fontsize="x-small", loc="upper right")
+            level_legend(ax, fontsize="x-small", loc="upper right")
         ax.set_yscale("log")
         ax.set_xlabel("Dutch-roll frequency (rad/s)")
         ax.set_ylabel("Dutch-roll damping ratio")

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.assess.figures import LEVEL_COLOURS
+from harness.assess.figures import LEVEL_NAMES, level_colours
 
 MAP_METRICS = ("overshoot_pct", "settling_time_5pct_s", "steady_state_error_pct", "short_period_level")
 MAP_TITLES = {"overshoot_pct": "overshoot (%)", "settling_time_5pct_s": "5 % settling time (s)",
@@ -100,15 +100,9 @@ def envelope_maps(results: pd.DataFrame, out: Path) -> list[Path]:
                                      aggfunc="max" if discrete else "median")
             table.to_csv(out / f"map_{stem}_{metric}.csv")
             values = table.to_numpy(dtype=float)
-            if discrete:
-                from matplotlib.colors import BoundaryNorm, ListedColormap
-
-                image = ax.imshow(values, origin="lower", aspect="auto", cmap=ListedColormap(LEVEL_COLOURS),
-                                  norm=BoundaryNorm([0.5, 1.5, 2.5, 3.5, 4.5], 4),
-                                  extent=[-0.5, len(table.columns) - 0.5, -0.5, len(table.index) - 0.5])
-            else:
-                image = ax.imshow(values, origin="lower", aspect="auto",
-                                  extent=[-0.5, len(table.columns) - 0.5, -0.5, len(table.index) - 0.5])
+            image = ax.imshow(values, origin="lower", aspect="auto",
+                              extent=[-0.5, len(table.columns) - 0.5, -0.5, len(table.index) - 0.5],
+                              **(level_colours() if discrete else {}))
             ax.set_xticks(range(len(table.columns)), [f"{m:g}" for m in table.columns])
             ax.set_yticks(range(len(table.index)), [f"{h:,.0f}" for h in table.index])
             ax.set_xlabel("Mach")
@@ -116,7 +110,7 @@ def envelope_maps(results: pd.DataFrame, out: Path) -> list[Path]:
             ax.set_title(f"{MAP_TITLES[metric]}, {statistic} over the samples", fontsize="small")
             if discrete:
                 bar = fig.colorbar(image, ax=ax, ticks=[1, 2, 3, 4])
-                bar.ax.set_yticklabels(["Level 1", "Level 2", "Level 3", "worse"])
+                bar.ax.set_yticklabels(LEVEL_NAMES)
             else:
                 fig.colorbar(image, ax=ax)
             middle = np.nanmean([np.nanmin(values), np.nanmax(values)]) if np.isfinite(values).any() else 0.0
