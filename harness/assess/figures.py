@@ -168,7 +168,7 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     markers = "osD^v<>pPX*h"
     for i, (name, rows) in enumerate(shown.groupby("series", sort=False)):
         ax.plot(rows["loes_zeta"], rows["loes_cap_1_s2"], markers[i % len(markers)], markersize=7,
-                          markeredgecolor="black", label=name, color=plt.cm.tab20(i % 20))
+                markeredgecolor="black", label=name, color=plt.cm.tab20(i % 20))
         for _, row in rows.iterrows():
             ax.annotate(row["point"][:2], (row["loes_zeta"], row["loes_cap_1_s2"]), textcoords="offset points",
                         xytext=(5, 3), fontsize=7)

@@ -90,6 +90,11 @@ def case_cost(result, scenario, point_name: str, point: FlightPoint) -> float:
     return CONSTRAINT_WEIGHT * violations + v["tracking_error"] + ACTIVITY_WEIGHT * v["activity"]
 
 
+def run_duration_s(scenario) -> float:
+    """How long a tuning case flies: to just past the graded window after the step."""
+    return scenario.params["start_s"] + STEP_WINDOW_S + 0.5
+
+
 def design_costs(make_controller, make_backend, designs: np.ndarray, names: list[str], fixed: dict,
                  points: list[tuple[str, FlightPoint]], scenario_name: str, samples: list[tuple] = ((),),
                  per_case: bool = True) -> np.ndarray:
@@ -117,7 +122,7 @@ def design_costs(make_controller, make_backend, designs: np.ndarray, names: list
         for case in range(n_designs * n_combos):
             for quantity, factor in combos[case % n_combos][2]:
                 scales[TABLE_QUANTITIES.index(quantity), case] = factor
-    duration_s = scenario.params["start_s"] + STEP_WINDOW_S + 0.5
+    duration_s = run_duration_s(scenario)
     results = [r for group in simulate_groups(make_backend(scales), groups, duration_s=duration_s) for r in group]
     cases = [(r, scenario, *combos[i % n_combos][:2]) for i, r in enumerate(results)]
     costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, cores()))
@@ -137,24 +142,29 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
     generations = max(1, budget // (population * len(names)) - 1)
     history: list[dict] = []
     evaluations = 0
+    x0 = np.array([default[name] for name in names])
+    default_cost = None  # the default's cost, read off the generation that holds it
 
     def objective(x: np.ndarray) -> np.ndarray:
-        nonlocal evaluations
+        nonlocal evaluations, default_cost
         x = np.atleast_2d(x.T).T if x.ndim == 1 else x
         costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples, per_case)
         evaluations += x.shape[1]
+        default_columns = np.flatnonzero(np.all(x == x0[:, None], axis=0))
+        if default_cost is None and default_columns.size:
+            default_cost = float(costs[default_columns[0]])  # a case's cost does not depend on its batch
         best = int(np.argmin(costs))
         history.append({"generation": len(history), "evaluations": evaluations, "best_cost": float(costs[best]),
                         **{name: float(x[i, best]) for i, name in enumerate(names)}})
         return costs
 
-    x0 = np.array([default[name] for name in names])
     inside = all(low <= x0[i] <= high for i, (low, high) in enumerate(bounds.values()))
     solution = differential_evolution(objective, list(bounds.values()), popsize=population, maxiter=generations,
                                       seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
                                       x0=x0 if inside else None)
-    default_cost = float(design_costs(make_controller, make_backend, x0[:, None], names, fixed, points,
-                                      scenario_name, samples, per_case)[0])
+    if default_cost is None:  # outside the bounds: not a member of any generation
+        default_cost = float(design_costs(make_controller, make_backend, x0[:, None], names, fixed, points,
+                                          scenario_name, samples, per_case)[0])
     best_cost = float(solution.fun)
     if best_cost > default_cost:
         raise HarnessError("The tuner found no design as good as the default; widen the bounds or the budget.")

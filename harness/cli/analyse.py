@@ -117,7 +117,7 @@ def cmd_tune(args) -> int:
 
     from controllers import BUILTIN_CONTROLLERS, make_controller
     from controllers.loading import resolve_controller
-    from harness.assess.tuning import case_verdicts, parse_bounds, tune
+    from harness.assess.tuning import case_verdicts, parse_bounds, run_duration_s, tune
     from harness.backend import make_backend
     from harness.cli.common import parse_assignments
     from harness.flight_points import parse_point
@@ -157,7 +157,7 @@ def cmd_tune(args) -> int:
     for backend in ("native", "jsbsim"):  # the best design flown afresh, alone, on both backends
         controller = make_controller(args.controller, {**fixed, **result.best})
         runs = simulate(make_backend(backend), controller, scenario, [p for _, p in points],
-                        duration_s=scenario.params["start_s"] + 10.5)
+                        duration_s=run_duration_s(scenario))
         for (name, point), run in zip(points, runs):
             confirmed.setdefault(name, {})[backend] = case_verdicts(run, scenario, name, point) or {"status": run.status}
     report = {"controller": args.controller, "scenario": args.scenario, "points": [n for n, _ in points],
