@@ -55,15 +55,17 @@ class LoopBreak:
     def reset(self, state, dt_s: float) -> None:
         self.inner.reset(state, dt_s)
         self.delay_steps = np.rint(self.delay_s / dt_s).astype(int)
-        self.history = np.zeros((int(self.delay_steps.max()) + 1, state.n_cases))  # newest first
+        self.history = np.zeros((int(self.delay_steps.max()) + 1, state.n_cases))  # a ring of past commands
+        self.newest = 0
         self.cases = np.arange(state.n_cases)
 
     def update(self, t_s, state, command) -> Surfaces:
         surfaces = [np.array(s, dtype=float) for s in Surfaces(*self.inner.update(t_s, state, command)).for_cases(
             state.n_cases)]
-        self.history = np.roll(self.history, 1, axis=0)
-        self.history[0] = surfaces[self.channel]
-        surfaces[self.channel] = self.gain * self.history[self.delay_steps, self.cases]
+        self.newest = (self.newest + 1) % len(self.history)
+        self.history[self.newest] = surfaces[self.channel]
+        delayed = self.history[(self.newest - self.delay_steps) % len(self.history), self.cases]
+        surfaces[self.channel] = self.gain * delayed
         return Surfaces(*surfaces)
 
     def signals(self) -> dict:
