@@ -255,14 +255,18 @@ def _loes_step(params, t):
     return np.where(t >= delay, y.real, 0.0)
 
 
+def _from_the_step(time_s, response, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Time from the first sample, and the response, over the first ``window_s`` seconds: what a fit sees."""
+    t = np.asarray(time_s, float)
+    t = t - t[0]
+    keep = t <= window_s
+    return t[keep], np.asarray(response, float)[keep]
+
+
 def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0) -> EquivalentSystem:
     """Least-squares fit of the LOES step response to a pitch-rate step normalised by its command
     (starting at the step), over the first ``fit_window_s`` seconds."""
-    t = np.asarray(time_s, float)
-    t = t - t[0]
-    y = np.asarray(q_normalised, float)
-    keep = t <= fit_window_s
-    t, y = t[keep], y[keep]
+    t, y = _from_the_step(time_s, q_normalised, fit_window_s)
 
     def residual(p):
         return _loes_step(p, t) - y
@@ -279,11 +283,7 @@ def fit_roll_mode(time_s, p_normalised, fit_window_s: float = 10.0) -> tuple[flo
     """The equivalent roll mode of a roll-rate step normalised by its command (from the step): a first-order
     K (1 - exp(-(t - tau) / T)) after a delay tau, least squares over the first ``fit_window_s``; returns
     (T in s, rms error)."""
-    t = np.asarray(time_s, float)
-    t = t - t[0]
-    y = np.asarray(p_normalised, float)
-    keep = t <= fit_window_s
-    t, y = t[keep], y[keep]
+    t, y = _from_the_step(time_s, p_normalised, fit_window_s)
 
     def residual(params):
         gain, time_constant, delay = params
