@@ -40,9 +40,9 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
     panels = _panels(campaign)
     points = list(dict.fromkeys(p for p, _, _ in panels))
     if campaign.small_multiples:  # one row per value, one column per point
-        columns, rows = len(points), len(panels) // len(points)
-        panels = sorted(panels, key=lambda panel: (panels.index(next(x for x in panels if x[2] == panel[2])),
-                                                   points.index(panel[0])))
+        values = list(dict.fromkeys(value for _, _, value in panels))
+        columns, rows = len(points), len(values)
+        panels = sorted(panels, key=lambda panel: (values.index(panel[2]), points.index(panel[0])))
     else:
         columns = min(len(panels), 2) if len(panels) <= 4 else 3
         rows = -(-len(panels) // columns)
