@@ -64,8 +64,9 @@ def _best_of_three(work, seconds: float) -> float:
     return best
 
 
-def bare_steps(n_cases: int, n_steps: int, backend=None):
-    """n_steps of backend.step on n_cases at four flight points (reset once, outside the timing)."""
+def bare_steps(n_cases: int, n_steps: int, backend=None, read: bool = False):
+    """n_steps of backend.step on n_cases at four flight points (reset once, outside the timing); ``read``:
+    the State read after each step, as a closed loop does."""
     backend = NativeBackend() if backend is None else backend
     names = tuple(THESIS_POINTS)
     backend.reset([point_by_name(names[i % 4]) for i in range(n_cases)])
@@ -73,19 +74,9 @@ def bare_steps(n_cases: int, n_steps: int, backend=None):
 
     def work():
         for _ in range(n_steps):
-            backend.step(commands)
-
-    return work
-
-
-def read_steps(n_steps: int, backend):
-    """n_steps of backend.step on one case, reading the State after each (as a closed loop does)."""
-    backend.reset([point_by_name("climb")])
-    commands = Surfaces(np.full(1, 0.001), np.full(1, 0.001), np.zeros(1))
-
-    def work():
-        for _ in range(n_steps):
-            backend.step(commands).values
+            state = backend.step(commands)
+            if read:
+                state.values
 
     return work
 
@@ -128,7 +119,7 @@ def main() -> int:
     )
     jsbsim_steps = 2000
     jsbsim_s = _best_of_three(bare_steps(1, jsbsim_steps, JSBSimBackend()), args.seconds)
-    jsbsim_read_s = _best_of_three(read_steps(jsbsim_steps, JSBSimBackend()), args.seconds)
+    jsbsim_read_s = _best_of_three(bare_steps(1, jsbsim_steps, JSBSimBackend(), read=True), args.seconds)
     bare_backend = JSBSimBackend()
     bare_backend.reset([point_by_name("climb")])
     fdm = bare_backend._fdms[0]
