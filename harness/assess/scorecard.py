@@ -63,8 +63,9 @@ def scorecard(graded: pd.DataFrame) -> pd.DataFrame:
                              "steady_state_error_pct": cell["steady_state_error_pct"],
                              "loes_zeta": cell.get("loes_zeta"), "loes_cap_1_s2": cell.get("loes_cap_1_s2"),
                              "category": cell.get("category"),
-                             "reasons": "; ".join(str(cell[f"{c.split('_')[0]}_reason"]) for c, _ in VERDICTS
-                                                  if not cell[c] and isinstance(cell[f"{c.split('_')[0]}_reason"], str)),
+                             "reasons": "; ".join(reason for reason in (cell[c.replace("_pass", "_reason")]
+                                                                        for c, _ in VERDICTS if not cell[c])
+                                                  if isinstance(reason, str)),
                              "grade": _grade(cell)})
     card = pd.DataFrame(rows)
     if card.empty:
