@@ -2,9 +2,9 @@
 
 A campaign is a list of series: one controller with its parameters on one scenario at a set of flight
 points, and the window its responses are graded over. ``run_campaigns`` runs every distinct series once
-(series shared by campaigns are run once), the points of a series as one batch, and returns tidy
-DataFrames: one row of metrics per campaign, series and point, and the time histories of the graded
-signal, its command and its surface.
+(series shared by campaigns are run once), many series in one lockstep batch (``_batches``: each case's
+numbers those of its series alone); ``metrics_table`` and ``histories`` give one row of metrics per
+campaign, series and point, and the time histories of the graded signal, its command and its surface.
 
 Windows. The thesis states the length of one step figure (Fig. 9.5, "for 30 seconds") and of its
 pulses (5 s, chapter 8). For the other step figures it states none; their steady-state errors in

@@ -158,13 +158,12 @@ class JSBSimBackend(BackendBase):
         self._q0 = np.array([level_flight_pitch_rate(r) for r in self._references])
         self._fdms = [self._new_fdm(r, q0, i) for i, (r, q0) in enumerate(zip(self._references, self._q0))]
         managers = [fdm.get_property_manager() for fdm in self._fdms]
-        self._read_nodes = [[pm.get_node(name) for name in READ_EVERY_STEP] for pm in managers]
-        self._command_nodes = [[pm.get_node(name) for name in COMMAND_PROPERTIES] for pm in managers]
+        # the property nodes' bound methods, per case (they keep their nodes)
+        self._getters = [[pm.get_node(name).get_double_value for name in READ_EVERY_STEP] for pm in managers]
+        self._setters = [[pm.get_node(name).set_double_value for name in COMMAND_PROPERTIES] for pm in managers]
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
         self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
         self._steps = 0
-        self._getters = [[node.get_double_value for node in nodes] for nodes in self._read_nodes]
-        self._setters = [[node.set_double_value for node in nodes] for nodes in self._command_nodes]
         first = [[get() for get in getters] for getters in self._getters]
         # per case, the properties read at the last three frames (k - 2, k - 1, k); at run_ic JSBSim starts
         # its derivative history with the current values, which the first frame repeated stands for
