@@ -1,8 +1,9 @@
 """Run a sweep: cases grouped into work units (vectorised batches), executed serially, on a local
 process pool (the default) or on a Dask cluster, stored as they finish, resumable.
 
-A work unit is up to ``batch_size`` consecutive cases with the same batch key (same backend,
-controller and parameters, scenario, turbulence). Native units run as one vectorised batch; JSBSim
+A work unit is up to ``batch_size`` consecutive cases with the same batch key (``Case.batch_key``: same
+backend, controller, scenario, turbulence, and parameters but for a thesis law's per-case ones, which the
+unit's one controller instance then holds one value per case). Native units run as one vectorised batch; JSBSim
 units run one FDM per case. The units depend only on the spec, so every executor computes the same
 numbers. Locally each unit runs in a child process of its own (serially too), which dies with the sweep
 (SIGTERM, SIGKILL or Ctrl-C of the parent leave no worker behind). A case that stops (diverged,
