@@ -27,12 +27,9 @@ def phases() -> dict[str, float]:
     start = time.perf_counter()
     from harness.assess import campaigns, grading, report
     from harness.assess.claims import thesis_claims
-    from harness.backend import make_backend
     from harness.parallel import cores
 
-    def native(turbulent: bool, seed: int, case_seeds=None):
-        return make_backend("native", turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds)
-
+    native = campaigns.backend_factory("native")
     names = list(campaigns.CAMPAIGNS)
     figures = {"import_s": time.perf_counter() - start}
     with tempfile.TemporaryDirectory() as folder:

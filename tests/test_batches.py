@@ -85,12 +85,10 @@ CAMPAIGNS_CHECKED = ("smc-p-term", "do-smc-p-term", "ndi-lateral", "adaptive-mac
 
 @pytest.mark.slow
 def test_the_assessment_in_batches_grades_as_series_run_one_by_one():
-    from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns, run_series
+    from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, backend_factory, run_campaigns, run_series
     from harness.assess.grading import grade
-    from harness.backend import make_backend
 
-    def backend(turbulent, seed, case_seeds=None):
-        return make_backend("native", turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds)
+    backend = backend_factory("native")
 
     batched = run_campaigns(CAMPAIGNS_CHECKED, backend)
     alone = CampaignRuns()

@@ -191,6 +191,18 @@ def _simulate_series(backend, controller, series: Series, seed: int) -> list[Res
     return results
 
 
+def backend_factory(name: str = "native", **options) -> Callable:
+    """The ``make_backend(turbulent, seed, case_seeds=None)`` the campaigns run on: harness.backend's
+    factory with ``options`` (dt_s, equations, ...), moderate turbulence when a series asks for it."""
+    from harness.backend import make_backend
+
+    def make(turbulent: bool, seed: int, case_seeds=None):
+        return make_backend(name, turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds,
+                            **options)
+
+    return make
+
+
 class _ProcessEnded(Controller):
     """Stands in for an outside controller whose process ended: it stops every case at the first step."""
 

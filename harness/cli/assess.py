@@ -9,7 +9,7 @@ from harness.errors import HarnessError
 
 
 def cmd_assess(args) -> int:
-    from harness.assess.campaigns import CAMPAIGNS, add_outside_campaign
+    from harness.assess.campaigns import CAMPAIGNS, add_outside_campaign, backend_factory
     from harness.assess.report import assess, markdown_table
 
     names = args.campaign or ([] if args.controller else list(CAMPAIGNS))
@@ -23,12 +23,8 @@ def cmd_assess(args) -> int:
 
     make_backend(args.backend, dt_s=args.dt_s)  # refuse a bad backend or step now, in one sentence
 
-    def native(turbulent: bool, seed: int, case_seeds=None):
-        return make_backend("native", dt_s=args.dt_s, equations=args.equations,
-                            turbulence="moderate" if turbulent else None, seed=seed, case_seeds=case_seeds)
-
-    def jsbsim(turbulent: bool, seed: int):
-        return make_backend("jsbsim", dt_s=args.dt_s, turbulence="moderate" if turbulent else None, seed=seed)
+    native = backend_factory("native", dt_s=args.dt_s, equations=args.equations)
+    jsbsim = backend_factory("jsbsim", dt_s=args.dt_s)
 
     show_progress = None if args.quiet else progress_bar()
     if args.backend == "native":
