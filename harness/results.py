@@ -91,7 +91,8 @@ def case_result(i, local, record, recorded, commands, signals, last_row, status,
     columns = {name: record[rows, j, i] for j, name in enumerate(recorded)}
     columns.update({name: commands[name][rows] for name in COMMAND_FIELDS})
     columns.update({name: values[rows, local] for name, values in signals.items()})
-    data = pd.DataFrame(columns)
+    # one float block: a DataFrame built from a dict of columns copies and checks each one
+    data = pd.DataFrame(np.column_stack(list(columns.values())), columns=_column_index(tuple(columns)), copy=False)
     ref = backend.references[i]
     metadata = {
         "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
@@ -107,32 +108,37 @@ def case_result(i, local, record, recorded, commands, signals, last_row, status,
         "seed": seed,
         "versions": package_versions(),
     }
-    mach, altitude_ft = data["mach"].to_numpy(), data["altitude_ft"].to_numpy()
+    mach, altitude_ft = columns["mach"], columns["altitude_ft"]
     finite = np.isfinite(mach) & np.isfinite(altitude_ft)
-    envelope = envelope_record(mach[finite], altitude_ft[finite], data["time_s"].to_numpy()[finite])
+    envelope = envelope_record(mach[finite], altitude_ft[finite], columns["time_s"][finite])
     return Result(data=data, metadata=metadata, status=status, stop=stop, envelope=envelope,
-                  metrics=_run_metrics(status, data, scenario, duration_s), point=point, reference=ref)
+                  metrics=_run_metrics(status, columns, scenario, duration_s), point=point, reference=ref)
 
 
-def _run_metrics(status: Status, data: pd.DataFrame, scenario: Scenario, duration_s: float) -> dict:
+@functools.lru_cache(maxsize=64)
+def _column_index(names: tuple[str, ...]) -> pd.Index:
+    """One (immutable) column index for all the cases of a run, not one built per case."""
+    return pd.Index(names)
+
+
+def _run_metrics(status: Status, columns, scenario: Scenario, duration_s: float) -> dict:
     """A run's step metrics; none for a run that stopped early (an overshoot read off a departure is no
     overshoot)."""
-    return result_metrics(data, scenario, duration_s) if status == "ok" else dict.fromkeys(ALL_METRIC_KEYS)
+    return result_metrics(columns, scenario, duration_s) if status == "ok" else dict.fromkeys(ALL_METRIC_KEYS)
 
 
-def result_metrics(data: pd.DataFrame, scenario: Scenario, duration_s: float,
-                   window_s: tuple[float, float] | None = None) -> dict:
+def result_metrics(data, scenario: Scenario, duration_s: float, window_s: tuple[float, float] | None = None) -> dict:
     """The step metrics of the scenario's tracked response over ``window_s`` (default: the scenario's
-    metric window); all None where nothing is tracked."""
+    metric window); all None where nothing is tracked. ``data``: a Result's frame, or its columns by name."""
     window = scenario.metric_window_s(duration_s) if window_s is None else window_s
     tracking = scenario.tracking
-    if window is None or tracking is None or len(data) < 3:
+    if window is None or tracking is None or len(data["time_s"]) < 3:
         return dict.fromkeys(ALL_METRIC_KEYS)
     return step_metrics(
-        data["time_s"].to_numpy(),
-        data[tracking.signal].to_numpy(),
-        data[tracking.command].to_numpy(),
+        np.asarray(data["time_s"]),
+        np.asarray(data[tracking.signal]),
+        np.asarray(data[tracking.command]),
         window,
-        data[f"{tracking.surface}_rad"].to_numpy(),
+        np.asarray(data[f"{tracking.surface}_rad"]),
         actuator_specs()[tracking.surface].rate_limit_rad_s,
     )

@@ -62,20 +62,21 @@ def check_duration(duration_s: float) -> None:
         )
 
 
-def _out_of_bounds(name: str, array: np.ndarray) -> np.ndarray:
-    """True where a value is non-finite or beyond its physical bound."""
-    bound = DIVERGENCE_BOUNDS.get(name)
-    with np.errstate(invalid="ignore"):
-        if bound is None:
-            return ~np.isfinite(array)
-        if isinstance(bound, tuple):
-            return ~((array >= bound[0]) & (array <= bound[1]))
-        return ~(np.abs(array) <= bound)
-
-
 # Fields watched for divergence: the bounded ones and the velocities (a non-finite value anywhere
 # in the state reaches these within one step).
 _WATCHED = (*DIVERGENCE_BOUNDS, "u_fps", "v_fps", "w_fps")
+_WATCHED_ROWS = np.array([STATE_INDEX[name] for name in _WATCHED])
+
+
+def _watched_range(name: str) -> tuple[float, float]:
+    """low <= value <= high is inside; an unbounded field only has to be finite (+-inf lie outside the
+    largest floats), and NaN fails every comparison."""
+    bound = DIVERGENCE_BOUNDS.get(name, np.finfo(float).max)
+    return bound if isinstance(bound, tuple) else (-bound, bound)
+
+
+_WATCHED_LOW, _WATCHED_HIGH = (np.array(column, dtype=float)[:, None]
+                               for column in zip(*(_watched_range(name) for name in _WATCHED)))
 
 
 def divergence_reason(name: str, value: float) -> str:
@@ -90,15 +91,15 @@ def divergence_reason(name: str, value: float) -> str:
 
 
 def _divergences(state, alive: np.ndarray) -> list[tuple[int, str]]:
-    """(case, reason) for every live case whose state is non-finite or out of bounds."""
-    flags = {name: _out_of_bounds(name, getattr(state, name)) for name in _WATCHED}
+    """(case, reason) for every live case whose state is non-finite or out of bounds (all watched fields
+    compared at once; the reasons are worked out only for the cases that stop)."""
+    watched = state.values[_WATCHED_ROWS]
+    outside = ~((watched >= _WATCHED_LOW) & (watched <= _WATCHED_HIGH)) & alive
     found: dict[int, str] = {}
-    for name, flag in flags.items():
-        for i in np.nonzero(flag & alive)[0]:
-            value = getattr(state, name)[i]
-            reason = (f"{name} is not finite" if not np.isfinite(value)
-                      else divergence_reason(name, float(value)))
-            found.setdefault(int(i), reason)
+    for row, i in zip(*np.nonzero(outside)):
+        name, value = _WATCHED[row], watched[row, i]
+        reason = f"{name} is not finite" if not np.isfinite(value) else divergence_reason(name, float(value))
+        found.setdefault(int(i), reason)
     return sorted(found.items())
 
 
