@@ -87,6 +87,23 @@ class ReferenceArrays:
         )
 
 
+class StepTerms:
+    """What stays fixed over the four RK4 stages of a step: the looked-up derivatives, the control
+    terms (derivative times deflection) and 1 - Zwdot, each of shape (N,)."""
+
+    def __init__(self, coefficients, surfaces):
+        c = coefficients
+        de, da, dr = surfaces
+        for name in ("Zu", "Zw", "Zq", "Xu", "Xw", "Mu", "Mw", "Mwdot", "Mq", "Ybeta", "Lbeta_p", "Lp_p", "Lr_p",
+                     "Nbeta_p", "Np_p", "Nr_p"):
+            setattr(self, name, c[_ROW[name]])
+        self.one_minus_zwdot = 1.0 - c[_ROW["Zwdot"]]
+        self.z_de, self.x_de, self.m_de = c[_ROW["Zde"]] * de, c[_ROW["Xde"]] * de, c[_ROW["Mde"]] * de
+        self.y_da, self.y_dr = c[_ROW["Yda"]] * da, c[_ROW["Ydr"]] * dr
+        self.l_da, self.l_dr = c[_ROW["Lda_p"]] * da, c[_ROW["Ldr_p"]] * dr
+        self.n_da, self.n_dr = c[_ROW["Nda_p"]] * da, c[_ROW["Ndr_p"]] * dr
+
+
 def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, variant: str, gust=None):
     """Time derivative of the state, the body-axis w-dot (ft/s^2) and the load factor nz (g).
 
@@ -96,9 +113,15 @@ def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, v
     ``coefficients`` is the (n_quantities, N) lookup of the schedule at the current Mach and
     altitude; ``surfaces`` the (elevator, aileron, rudder) deflections from trim (rad).
     """
+    return stage_rates(x, StepTerms(coefficients, surfaces), ref, gravity_fps2, variant, gust, load_factor=True)
+
+
+def stage_rates(x, terms: StepTerms, ref: ReferenceArrays, gravity_fps2, variant: str, gust=None,
+                load_factor: bool = False):
+    """state_rates with the step's fixed terms given: the rates alone, or (with ``load_factor``) the rates,
+    w-dot and nz."""
     u, v, w, p, q, r, phi, theta, psi, altitude = x
-    c = coefficients
-    de, da, dr = surfaces
+    c = terms
     g = gravity_fps2
     big_u = ref.u0_fps + u
     big_w = ref.w0_fps + w
@@ -129,27 +152,20 @@ def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, v
         psi_dot = q_sin_r_cos / cos_theta
 
     # thesis (6.21), w-dot solved for the implicit Zwdot term
-    w_dot = (
-        c[_ROW["Zu"]] * u_air + c[_ROW["Zw"]] * w_air + (c[_ROW["Zq"]] + big_u) * q - p * v
-        + c[_ROW["Zde"]] * de + gz
-    ) / (1.0 - c[_ROW["Zwdot"]])
-    u_dot = c[_ROW["Xu"]] * u_air + c[_ROW["Xw"]] * w_air + c[_ROW["Xde"]] * de - q * big_w + r * v + gx
+    w_dot = (c.Zu * u_air + c.Zw * w_air + (c.Zq + big_u) * q - p * v + c.z_de + gz) / c.one_minus_zwdot
+    u_dot = c.Xu * u_air + c.Xw * w_air + c.x_de - q * big_w + r * v + gx
     q_dot = (
-        c[_ROW["Mu"]] * u_air + c[_ROW["Mw"]] * w_air + c[_ROW["Mwdot"]] * w_dot + c[_ROW["Mq"]] * q
-        + c[_ROW["Mde"]] * de + ref.q_pr * p * r + ref.q_rr_pp * (r * r - p * p)
+        c.Mu * u_air + c.Mw * w_air + c.Mwdot * w_dot + c.Mq * q
+        + c.m_de + ref.q_pr * p * r + ref.q_rr_pp * (r * r - p * p)
     )
     # thesis (6.22), with the primed lateral derivatives on beta (6.23)-(6.25)
-    v_dot = c[_ROW["Ybeta"]] * beta + c[_ROW["Yda"]] * da + c[_ROW["Ydr"]] * dr + p * big_w - r * big_u + gy
-    p_dot = (
-        c[_ROW["Lbeta_p"]] * beta + c[_ROW["Lp_p"]] * p + c[_ROW["Lr_p"]] * r
-        + c[_ROW["Lda_p"]] * da + c[_ROW["Ldr_p"]] * dr + ref.p_pq * p * q + ref.p_qr * q * r
-    )
-    r_dot = (
-        c[_ROW["Nbeta_p"]] * beta + c[_ROW["Np_p"]] * p + c[_ROW["Nr_p"]] * r
-        + c[_ROW["Nda_p"]] * da + c[_ROW["Ndr_p"]] * dr + ref.r_pq * p * q + ref.r_qr * q * r
-    )
+    v_dot = c.Ybeta * beta + c.y_da + c.y_dr + p * big_w - r * big_u + gy
+    p_dot = c.Lbeta_p * beta + c.Lp_p * p + c.Lr_p * r + c.l_da + c.l_dr + ref.p_pq * p * q + ref.p_qr * q * r
+    r_dot = c.Nbeta_p * beta + c.Np_p * p + c.Nr_p * r + c.n_da + c.n_dr + ref.r_pq * p * q + ref.r_qr * q * r
     altitude_dot = big_u * sin_theta - (v * sin_phi + big_w * cos_phi) * cos_theta
     rates = np.array([u_dot, v_dot, w_dot, p_dot, q_dot, r_dot, phi_dot, theta_dot, psi_dot, altitude_dot])
+    if not load_factor:
+        return rates
     # load factor along -z: minus the aerodynamic specific force (nominal -g cos(theta0) plus the
     # perturbation), over g; cos(theta0) in level trim
     z_specific_force = w_dot - big_u * q + p * v - gz - g * cos0

@@ -19,7 +19,7 @@ from harness.backend import BackendBase
 from harness.plant.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
 from harness.plant.equations import (
     ALTITUDE, DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W, ReferenceArrays,
-    state_rates,
+    StepTerms, stage_rates, state_rates,
 )
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, reference_conditions
@@ -117,10 +117,11 @@ class NativeBackend(BackendBase):
         g = gravity_fps2(state.altitude_ft)
         dt, ref, variant = self.dt_s, self._ref, self.equations
         gust = self.turbulence.step() if self.turbulence is not None else None
-        k1, w_dot, nz = state_rates(x, coefficients, surfaces, ref, g, variant, gust)
-        k2 = state_rates(x + 0.5 * dt * k1, coefficients, surfaces, ref, g, variant, gust)[0]
-        k3 = state_rates(x + 0.5 * dt * k2, coefficients, surfaces, ref, g, variant, gust)[0]
-        k4 = state_rates(x + dt * k3, coefficients, surfaces, ref, g, variant, gust)[0]
+        terms = StepTerms(coefficients, surfaces)
+        k1, w_dot, nz = stage_rates(x, terms, ref, g, variant, gust, load_factor=True)
+        k2 = stage_rates(x + 0.5 * dt * k1, terms, ref, g, variant, gust)
+        k3 = stage_rates(x + 0.5 * dt * k2, terms, ref, g, variant, gust)
+        k4 = stage_rates(x + dt * k3, terms, ref, g, variant, gust)
         if gust is not None:
             self._gust = gust
         self._x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
