@@ -84,6 +84,13 @@ def linearise(point: FlightPoint, equations: str = DEFAULT_EQUATIONS,
     """Longitudinal and lateral linear models of the plant at the point's trim."""
     schedule = default_schedule() if schedule is None else schedule
     a, b = _jacobians(point, equations, schedule)
+    return models_from_jacobians(a, b)
+
+
+def models_from_jacobians(a: np.ndarray, b: np.ndarray) -> tuple[LinearModel, LinearModel]:
+    """The longitudinal and lateral models out of the Jacobians of the rates: rows and columns of ``a`` in
+    the state order of harness.plant.equations (altitude, if there, is left out), columns of ``b`` elevator,
+    aileron, rudder."""
     lon, lat = _LONGITUDINAL_ROWS, _LATERAL_ROWS
     longitudinal = LinearModel(a[np.ix_(lon, lon)], b[np.ix_(lon, [0])], LONGITUDINAL_STATES, ("elevator_rad",))
     lateral = LinearModel(a[np.ix_(lat, lat)], b[np.ix_(lat, [1, 2])], LATERAL_STATES,

@@ -82,12 +82,28 @@ def cmd_run(args) -> int:
 
 def cmd_linear(args) -> int:
     from harness.linear import export_models, lateral_modes, linearise, longitudinal_modes
+    from harness.plant.equations import DEFAULT_EQUATIONS
 
+    if args.backend not in ("native", "jsbsim"):
+        raise HarnessError(f"Backend '{args.backend}' is not available; accepted: native, jsbsim.")
+    if args.backend == "jsbsim" and args.equations is not None:
+        raise HarnessError("--equations applies to the native backend; JSBSim computes the full equations.")
+    if args.backend == "native" and args.aircraft_root is not None:
+        raise HarnessError("--aircraft-root applies to the jsbsim backend.")
     point = resolve_point(args)
-    longitudinal, lateral = linearise(point, args.equations)
+    if args.backend == "jsbsim":
+        from harness.jsbsim.linear import linearise_jsbsim
+
+        longitudinal, lateral = linearise_jsbsim(point, args.aircraft_root)
+        equations, model = None, "the JSBSim aircraft"
+    else:
+        equations = args.equations or DEFAULT_EQUATIONS
+        longitudinal, lateral = linearise(point, equations)
+        model = f"the native plant, {equations} equations"
     report = {
         "point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
-        "equations": args.equations,
+        "backend": args.backend,
+        "equations": equations,
         "longitudinal": longitudinal_modes(longitudinal),
         "lateral": lateral_modes(lateral),
         "models": {
@@ -102,7 +118,7 @@ def cmd_linear(args) -> int:
     if args.json:
         print(json.dumps(json_safe(report), indent=2))
         return 0
-    print(f"Linear modes at {point.label} (M {point.mach:g}, {point.altitude_ft:,.0f} ft), {args.equations} equations")
+    print(f"Linear modes of {model} at {point.label} (M {point.mach:g}, {point.altitude_ft:,.0f} ft)")
     for group in ("longitudinal", "lateral"):
         for mode, values in report[group].items():
             text = ", ".join(f"{k} {v:.4g}" for k, v in values.items())
@@ -155,10 +171,15 @@ def add_parsers(sub) -> None:
     run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")
     run.set_defaults(func=cmd_run)
 
-    linear = sub.add_parser("linear", help="linearise the native plant and print its modes")
+    linear = sub.add_parser("linear", help="linearise the plant (native or JSBSim) and print its modes")
     add_point_options(linear, None)
-    linear.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
-                        help=f"equation variant (default {DEFAULT_EQUATIONS})")
+    linear.add_argument("--backend", default="native",
+                        help="native (default: the derivative model, central differences) or jsbsim (the JSBSim "
+                             "aircraft's own accelerations, central differences)")
+    linear.add_argument("--equations", default=None, choices=EQUATION_VARIANTS,
+                        help=f"native only: equation variant (default {DEFAULT_EQUATIONS})")
+    linear.add_argument("--aircraft-root", default=None, metavar="DIR",
+                        help="jsbsim only: a JSBSim root holding aircraft/b747/b747.xml (default: the packaged one)")
     linear.add_argument("--json", action="store_true", help="print one JSON object")
     linear.add_argument("--out", default=None, metavar="DIR",
                         help="also write A, B, C (every state an output) and D of both models into DIR")

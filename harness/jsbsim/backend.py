@@ -104,6 +104,17 @@ def level_flight_pitch_rate(reference: ReferenceCondition) -> float:
     return -reference.tas_fps / (EARTH_RADIUS_FT + reference.point.altitude_ft)
 
 
+def initial_condition(reference: ReferenceCondition, q0: float) -> dict[str, float]:
+    """JSBSim's ic/ properties for the trim of a case: over (0, 0), heading north, wings level, pitching at
+    the level-flight rate q0. The aircraft file reads its reference condition back from them."""
+    return {
+        "ic/h-sl-ft": reference.point.altitude_ft, "ic/lat-geod-deg": 0.0, "ic/long-gc-deg": 0.0,
+        "ic/psi-true-rad": 0.0, "ic/u-fps": reference.u_fps, "ic/v-fps": 0.0, "ic/w-fps": reference.w_fps,
+        "ic/theta-rad": reference.theta_rad, "ic/phi-rad": 0.0,
+        "ic/p-rad_sec": 0.0, "ic/q-rad_sec": q0, "ic/r-rad_sec": 0.0,
+    }
+
+
 class JSBSimBackend(BackendBase):
     """N cases, one FGFDMExec each, stepped in turn."""
 
@@ -131,13 +142,7 @@ class JSBSimBackend(BackendBase):
         fdm.set_dt(self.dt_s)
         if not fdm.load_model(AIRCRAFT_NAME):
             raise HarnessError(f"JSBSim could not load aircraft '{AIRCRAFT_NAME}' from {self.root}.")
-        settings = {
-            **JSBSIM_INTEGRATORS,
-            "ic/h-sl-ft": reference.point.altitude_ft, "ic/lat-geod-deg": 0.0, "ic/long-gc-deg": 0.0,
-            "ic/psi-true-rad": 0.0, "ic/u-fps": reference.u_fps, "ic/v-fps": 0.0, "ic/w-fps": reference.w_fps,
-            "ic/theta-rad": reference.theta_rad, "ic/phi-rad": 0.0,
-            "ic/p-rad_sec": 0.0, "ic/q-rad_sec": q0, "ic/r-rad_sec": 0.0,
-        }
+        settings = {**JSBSIM_INTEGRATORS, **initial_condition(reference, q0)}
         if self.turbulence_seed is not None:
             settings["atmosphere/randomseed"] = float(self.turbulence_seed + case)
         for name, value in settings.items():
