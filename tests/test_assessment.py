@@ -6,8 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from controllers import make_controller
 from harness.assess.campaigns import CAMPAIGNS, histories, run_campaigns
+from harness.assess.margins import nonlinear_margins
 from harness.cli import main
+from harness.flight_points import point_by_name
 from harness.plant.native import NativeBackend
 
 REDUCED = ["smc-smoothing", "best-of-each", "do-disturbance"]
@@ -120,6 +123,16 @@ def test_the_full_assessment_keeps_its_definitions(tmp_path):
     assert (claims.loc[claims["difference"] == "not kept", "reason"] != "").all()
     assert not any("rise time about 1 s" in c and s == "9.6.1" for c, s in zip(claims["claim"],
                                                                              claims["thesis_section"]))
+    # every built-in law with a command of its own at the four points, as `margins` finds them one by one
+    margins = pd.read_csv(tmp_path / "margins.csv", keep_default_na=False)
+    assert len(margins) == 19 * 4 and set(margins["point"]) == {"climb", "cruise", "descent", "approach"}
+    cruise = margins[(margins["controller"] == "pitch-rate-feedback") & (margins["point"] == "cruise")].iloc[0]
+    alone = nonlinear_margins(lambda: make_controller("pitch-rate-feedback"), NativeBackend,
+                              point_by_name("cruise"), "elevator")
+    assert cruise["gain_margin_upper_db"] == pytest.approx(alone["gain_margin_db"]["upper"])
+    assert cruise["delay_margin_s"] == pytest.approx(alone["delay_margin_s"])
+    assert (margins.loc[margins["controller"] == "pi-placement", "note"] != "").all()  # it diverges unaltered
+    assert "## Stability margins" in (tmp_path / "report.md").read_text()
 
 
 def test_the_report_opens_on_the_scorecard_with_every_four_point_series(report):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controllers import make_controller
-from harness.assess.margins import LoopBreak, linear_margins
+from harness.assess.margins import GAIN_LIMIT, MARGINS, ROUNDS, LoopBreak, _Bracket, linear_margins
 from harness.cli import main
 from harness.flight_points import point_by_name
 from harness.plant.native import NativeBackend
@@ -60,3 +60,27 @@ def test_margins_refuse_bad_input_in_one_sentence(capsys):
     assert "--channel flap is not accepted; accepted: elevator, aileron, rudder" in capsys.readouterr().err
     assert main(["margins", "--controller", "do-smc-p", "--backend", "xplane"]) == 2
     assert "xplane" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("edge", [1.3, 7.3, 64.0])
+def test_the_search_closes_on_the_edge_of_a_known_stability_boundary(edge):
+    """Driven by a known boundary (stable below ``edge``), each margin's bracket ends on the last stable value
+    within the stated resolution, 100^(1/125) in gain (0.32 dB) and 3/125 s in delay."""
+    brackets = {name: _Bracket(nominal, far, geometric) for name, nominal, far, geometric in MARGINS}
+    boundary = {"upper": lambda v: v < edge, "lower": lambda v: v > 1.0 / edge, "delay": lambda v: v < edge / 30.0}
+    for _ in range(ROUNDS):
+        for name, bracket in brackets.items():
+            values = bracket.trials()
+            bracket.update(values, [None if boundary[name](v) else "unstable" for v in values])
+    resolution = GAIN_LIMIT ** (1 / 125)
+    assert edge / resolution <= brackets["upper"].margin < edge
+    assert 1.0 / edge < brackets["lower"].margin <= resolution / edge
+    assert edge / 30.0 - 3.0 / 125 <= brackets["delay"].margin < edge / 30.0
+
+
+def test_a_range_stable_throughout_has_no_margin_within_it():
+    bracket = _Bracket(1.0, GAIN_LIMIT, True)
+    for _ in range(ROUNDS):
+        values = bracket.trials()
+        bracket.update(values, [None] * len(values))
+    assert bracket.margin is None and bracket.rounds == ROUNDS and len(bracket.trials()) == 0

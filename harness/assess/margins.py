@@ -4,12 +4,18 @@ Nonlinear (every controller, SMC, adaptive laws and plug-ins too): a gain factor
 inserted between the controller and the actuator of the chosen channel (``LoopBreak``); the law flies its
 rate step (q-step for the elevator, p-step for the aileron, r-step for the rudder) on the nonlinear plant,
 every trial value of a round in one lockstep batch. The stability test: the run ends ``ok`` (no
-divergence), over the last 10 s of the 30 s run the response stays within 5 demand amplitudes, and its
-oscillation about its straight-line trend (peak-to-peak) over the last 5 s is no larger than over the 5 s
-before, plus 2 % of the demand: no departure and no growing oscillation (tracking quality is not judged:
-a proportional law that drifts off its demand is stable). Each margin is bracketed on a grid
-(gain factors 1.25^i up to 100 and down to 0.01, delays in steps of 0.05 s up to 3 s) and bisected in
-rounds of ``ROUND_TRIALS`` values; the answer is the last value found stable.
+divergence), over the last 10 s of the 30 s run (``TRIAL_DURATION_S``) the response stays within 5 demand
+amplitudes, and its oscillation about its quadratic trend (peak-to-peak) over the last 5 s is no larger
+than over the 5 s before, plus 2 % of the demand: no departure and no growing oscillation (tracking
+quality is not judged: a proportional law that drifts off its demand is stable; a slow drift curving over
+5 s is no oscillation). Each margin is searched outward from the
+nominal loop (gain factor 1, no delay) to the far end of its range (gain factors up to 100 and down to
+0.01, delays up to 3 s) in ``ROUNDS`` rounds: the first tries ``ROUND_TRIALS`` values evenly spaced
+(geometrically for gains) inside the range and the far end itself, each later round as many inside the
+bracket left by the last (last stable, first unstable), so the answer, the last value found stable, is
+within a factor 100^(1/125) (0.32 dB) of the edge, or 3/125 s (0.024 s) for the delay; null where the
+whole range is stable. All trials of a round, of every search asked for at once (``search_margins``: the
+assessment's every law at the four points), fly as one lockstep batch, one controller group per law.
 
 Linear (where the controller offers ``loop_transfer(point, channel)``, python-control's L(s) broken at the
 actuator input): gain and phase margins, the crossover frequency and the delay margin phase / crossover,
@@ -23,25 +29,30 @@ stable at every gain factor below 1 has no lower gain margin).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+import pandas as pd
 
 from harness.backend import Backend
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
-from harness.runner import simulate
+from harness.parallel import cores, map_forked, shares
+from harness.runner import Group, simulate_groups
 from harness.scenarios import scenario_by_name
 from harness.state import ControllerLike, Surfaces
 
 CHANNELS = {"elevator": ("q-step", "q_rad_s", "q_cmd_rad_s"), "aileron": ("p-step", "p_rad_s", "p_cmd_rad_s"),
             "rudder": ("r-step", "r_rad_s", "r_cmd_rad_s")}
-ROUND_TRIALS = 8
+TRIAL_DURATION_S = 30.0  # a trial's run, the step held from 1 s; the last 10 s judged
 BOUND_FACTOR = 5.0  # the response stays within this many demand amplitudes over the last 10 s
 GROWTH_TOLERANCE = 0.02  # and its oscillation grows by no more than this fraction of the demand in 5 s
-ROUNDS = 3
-GAIN_GRID = 1.25 ** np.arange(1, 22)  # up to 108
-DELAY_GRID_S = np.arange(1, 61) * 0.05  # up to 3 s
+ROUND_TRIALS, ROUNDS = 4, 3  # trials of one margin in a round, and rounds
+GAIN_LIMIT, DELAY_LIMIT_S = 100.0, 3.0
+# each margin: its name, nominal end, far end and spacing (geometric for gain factors)
+MARGINS = (("upper", 1.0, GAIN_LIMIT, True), ("lower", 1.0, 1.0 / GAIN_LIMIT, True), ("delay", 0.0, DELAY_LIMIT_S, False))
+SHARED_TRIALS = 200  # a round of at least this many trials is dealt over the cores
 
 
 class LoopBreak:
@@ -60,10 +71,9 @@ class LoopBreak:
         self.cases = np.arange(state.n_cases)
 
     def update(self, t_s, state, command) -> Surfaces:
-        surfaces = [np.array(s, dtype=float) for s in Surfaces(*self.inner.update(t_s, state, command)).for_cases(
-            state.n_cases)]
+        surfaces = list(self.inner.update(t_s, state, command))
         self.newest = (self.newest + 1) % len(self.history)
-        self.history[self.newest] = surfaces[self.channel]
+        self.history[self.newest] = surfaces[self.channel]  # broadcast: a scalar serves every case
         delayed = self.history[(self.newest - self.delay_steps) % len(self.history), self.cases]
         surfaces[self.channel] = self.gain * delayed
         return Surfaces(*surfaces)
@@ -72,88 +82,163 @@ class LoopBreak:
         return self.inner.signals()
 
 
-def stable(result, channel: str) -> bool:
-    """The stability test of the module docstring."""
+def instability(result, channel: str) -> str | None:
+    """Why the run fails the stability test of the module docstring, or None when it passes."""
     _, signal, command = CHANNELS[channel]
     if result.status != "ok":
-        return False
+        return f"it stops as {result.status} at {result.stop['time_s']:.3g} s ({result.stop['reason']})"
     d = result.data
     t, y = d["time_s"].to_numpy(), d[signal].to_numpy()
     amplitude = abs(d[command].to_numpy()).max()
     end = t[-1]
     last10, last5, before5 = t >= end - 10.0, t >= end - 5.0, (t >= end - 10.0) & (t < end - 5.0)
-    if not np.all(np.isfinite(y)) or np.abs(y[last10]).max() > BOUND_FACTOR * amplitude:
-        return False
-    return _oscillation(t[last5], y[last5]) <= _oscillation(t[before5], y[before5]) + GROWTH_TOLERANCE * amplitude
-
-
-def _oscillation(t: np.ndarray, y: np.ndarray) -> float:
-    """Peak-to-peak of y about its straight-line trend (the slow phugoid drift is no oscillation)."""
-    return float(np.ptp(y - np.polyval(np.polyfit(t, y, 1), t)))
-
-
-def _trials(make_controller: Callable[[], ControllerLike], make_backend: Callable[[], Backend], point: FlightPoint,
-            channel: str, gains, delays_s) -> list[bool]:
-    """Stability of one batch of trials (gain factor, delay) at the point."""
-    scenario = scenario_by_name(CHANNELS[channel][0])
-    breaker = LoopBreak(make_controller(), channel, gains, delays_s)
-    results = simulate(make_backend(), breaker, scenario, [point] * len(gains))
-    return [stable(r, channel) for r in results]
-
-
-def _edge(values: np.ndarray, verdicts: list[bool]) -> tuple[float, float] | None:
-    """(last stable, first unstable) along the grid from the nominal end, None if all are stable."""
-    for i, ok in enumerate(verdicts):
-        if not ok:
-            return (values[i - 1] if i else None), values[i]
+    name = signal.split("_")[0]
+    if not np.all(np.isfinite(y)):
+        return f"its {name} is not finite"
+    peak = np.abs(y[last10]).max() / amplitude
+    if peak > BOUND_FACTOR:
+        return f"its {name} reaches {peak:.3g} demand amplitudes in the last 10 s (at most {BOUND_FACTOR:g})"
+    late, early = _oscillation(t[last5], y[last5]) / amplitude, _oscillation(t[before5], y[before5]) / amplitude
+    if late > early + GROWTH_TOLERANCE:
+        return (f"its oscillation about a quadratic trend grows from {early:.3g} to {late:.3g} demand amplitudes over the "
+                f"last 10 s (by at most {GROWTH_TOLERANCE:g})")
     return None
 
 
-def _bisect(evaluate: Callable[[np.ndarray], list[bool]], stable_value: float, unstable_value: float,
-            geometric: bool) -> float:
-    """Refine the stable end of [stable, unstable] in ROUNDS rounds of ROUND_TRIALS trials each."""
-    low, high = stable_value, unstable_value
-    for _ in range(ROUNDS):
-        if geometric:
-            values = np.geomspace(low, high, ROUND_TRIALS + 2)[1:-1]
-        else:
-            values = np.linspace(low, high, ROUND_TRIALS + 2)[1:-1]
-        verdicts = evaluate(values)
-        edge = _edge(values, verdicts)
-        if edge is None:
-            low = values[-1]
-        else:
-            low, high = (low if edge[0] is None else edge[0]), edge[1]
-    return float(low)
+def _oscillation(t: np.ndarray, y: np.ndarray) -> float:
+    """Peak-to-peak of y about its quadratic trend over the window (the slow drift of a response as the speed
+    and attitude change, curving over 5 s, is no oscillation; one of the loop's own, a period or more, is)."""
+    return float(np.ptp(y - np.polyval(np.polyfit(t, y, 2), t)))
+
+
+@dataclass(frozen=True)
+class Search:
+    """One controller's margins at one point, the loop broken at one channel. ``law`` names what the
+    controller is (its name and parameters): the searches of one law fly as one controller group."""
+
+    law: str
+    make_controller: Callable[[], ControllerLike]
+    point: FlightPoint
+    channel: str
+
+
+class _Bracket:
+    """One margin of one search: the last value found stable and the first found unstable, from the
+    nominal end (gain 1, no delay) out to the far end of the range."""
+
+    def __init__(self, nominal: float, far: float, geometric: bool):
+        self.stable, self.unstable, self.far, self.geometric, self.rounds = nominal, None, far, geometric, 0
+
+    def trials(self) -> np.ndarray:
+        """This round's values, ordered outward: ROUND_TRIALS inside the bracket, and the far end in the first
+        round; none once the first round found the whole range stable."""
+        if self.rounds and self.unstable is None:
+            return np.array([])
+        space = np.geomspace if self.geometric else np.linspace
+        inside = space(self.stable, self.far if self.unstable is None else self.unstable, ROUND_TRIALS + 2)[1:-1]
+        return inside if self.rounds else np.append(inside, self.far)
+
+    def update(self, values: np.ndarray, reasons) -> None:
+        for value, reason in zip(values, reasons):
+            if reason is not None:
+                self.unstable = float(value)
+                break
+            self.stable = float(value)
+        self.rounds += 1
+
+    @property
+    def margin(self) -> float | None:
+        return self.stable if self.unstable is not None else None  # stable over the whole range: none within it
+
+
+def _trial_verdicts(jobs, make_backend: Callable[[], Backend]) -> list[list[str | None]]:
+    """Why each trial of each job (search, gain factors, delays) is unstable (None: stable): the jobs of one law
+    one controller group, all groups one lockstep batch, dealt over the cores when it is large."""
+    laws: dict[str, list[int]] = {}
+    for index, (search, _, _) in enumerate(jobs):
+        laws.setdefault(search.law, []).append(index)
+
+    def run(share: list[list[int]]) -> list[list[str | None]]:
+        groups = []
+        for indices in share:
+            first = jobs[indices[0]][0]
+            gains = np.concatenate([jobs[i][1] for i in indices])
+            delays = np.concatenate([jobs[i][2] for i in indices])
+            points = [jobs[i][0].point for i in indices for _ in jobs[i][1]]
+            breaker = LoopBreak(first.make_controller(), first.channel, gains, delays)
+            groups.append(Group(breaker, scenario_by_name(CHANNELS[first.channel][0]), points))
+        signals = tuple(CHANNELS[jobs[indices[0]][0].channel][1] for indices in share)
+        verdicts = []
+        for indices, results in zip(share, simulate_groups(make_backend(), groups, TRIAL_DURATION_S, fields=signals)):
+            channel = jobs[indices[0]][0].channel
+            verdicts += [[instability(r, channel) for r in results]]
+        return verdicts
+
+    groups = list(laws.values())
+    n_cases = sum(len(job[1]) for job in jobs)
+    dealt = map_forked(run, shares(groups, cores() if n_cases >= SHARED_TRIALS else 1))
+    by_law = [verdicts for share in dealt for verdicts in share]
+    answers: list[list[str | None]] = [[] for _ in jobs]
+    for indices, verdicts in zip(groups, by_law):
+        start = 0
+        for i in indices:
+            answers[i] = verdicts[start:start + len(jobs[i][1])]
+            start += len(jobs[i][1])
+    return answers
+
+
+def search_margins(searches: list[Search], make_backend: Callable[[], Backend]) -> list[dict | str]:
+    """The nonlinear margins of every search, all searches' trials of a round in one batch: per search the
+    figures of ``nonlinear_margins``, or the sentence saying why it has none (its law fails the stability
+    test unaltered)."""
+    brackets = [{name: _Bracket(nominal, far, geometric) for name, nominal, far, geometric in MARGINS}
+                for _ in searches]
+    nominal: list[str | None] = [None] * len(searches)  # why the unaltered loop fails the test
+    for round_number in range(ROUNDS):
+        jobs, owners = [], []  # (search, gains, delays); (search index, margin name)
+        for i, (search, margins) in enumerate(zip(searches, brackets)):
+            if nominal[i] is not None:
+                continue
+            if round_number == 0:
+                jobs.append((search, np.ones(1), np.zeros(1)))
+                owners.append((i, None))
+            for name, bracket in margins.items():
+                values = bracket.trials()
+                if len(values):
+                    delay = name == "delay"
+                    jobs.append((search, np.ones(len(values)) if delay else values,
+                                 values if delay else np.zeros(len(values))))
+                    owners.append((i, name))
+        if not jobs:
+            break
+        for (i, name), job, reasons in zip(owners, jobs, _trial_verdicts(jobs, make_backend)):
+            if name is None:
+                nominal[i] = reasons[0]
+            else:
+                brackets[i][name].update(job[2] if name == "delay" else job[1], reasons)
+    answers: list[dict | str] = []
+    for search, margins, reason in zip(searches, brackets, nominal):
+        if reason is not None:
+            answers.append(f"{search.law} does not pass the stability test on its {CHANNELS[search.channel][0]} "
+                           f"at {search.point.label} even unaltered: {reason}; it has no margins to find")
+            continue
+        upper, lower = margins["upper"].margin, margins["lower"].margin
+        answers.append({"method": "nonlinear", "gain_margin_db": {
+            "lower": None if lower is None else 20 * math.log10(lower),
+            "upper": None if upper is None else 20 * math.log10(upper)},
+            "phase_margin_deg": None, "delay_margin_s": margins["delay"].margin, "crossover_rad_s": None})
+    return answers
 
 
 def nonlinear_margins(make_controller, make_backend, point: FlightPoint, channel: str) -> dict:
     """Gain factors (below and above 1) and the delay at which the law still passes the stability test."""
     if channel not in CHANNELS:
         raise HarnessError(f"Channel '{channel}' is not accepted; accepted: {', '.join(CHANNELS)}.")
-    if not _trials(make_controller, make_backend, point, channel, [1.0], [0.0])[0]:
-        raise HarnessError(f"Controller '{make_controller().name}' does not pass the stability test on its "
-                           f"{CHANNELS[channel][0]} at {point.label} even unaltered; it has no margins to find.")
-
-    def gains(values):
-        return _trials(make_controller, make_backend, point, channel, values, np.zeros(len(values)))
-
-    def delays(values):
-        return _trials(make_controller, make_backend, point, channel, np.ones(len(values)), values)
-
-    figures = {}
-    for name, grid, evaluate, geometric in (("upper", GAIN_GRID, gains, True), ("lower", 1.0 / GAIN_GRID, gains, True),
-                                            ("delay", DELAY_GRID_S, delays, False)):
-        edge = _edge(grid, evaluate(grid))
-        if edge is None:
-            figures[name] = None  # stable over the whole grid: no margin within it
-            continue
-        start = (1.0 if name != "delay" else 0.0) if edge[0] is None else edge[0]
-        figures[name] = _bisect(evaluate, start, edge[1], geometric)
-    return {"method": "nonlinear", "gain_margin_db": {
-        "lower": None if figures["lower"] is None else 20 * math.log10(figures["lower"]),
-        "upper": None if figures["upper"] is None else 20 * math.log10(figures["upper"])},
-        "phase_margin_deg": None, "delay_margin_s": figures["delay"], "crossover_rad_s": None}
+    (answer,) = search_margins([Search(f"Controller '{make_controller().name}'", make_controller, point, channel)],
+                               make_backend)
+    if isinstance(answer, str):
+        raise HarnessError(answer + ".")
+    return answer
 
 
 def linear_margins(loop) -> dict:
@@ -212,3 +297,54 @@ def loop_figures(loop, out, stem: str, margins: dict) -> list:
         plt.close(figure)
         written.append(path)
     return written
+
+
+def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint]) -> pd.DataFrame:
+    """The nonlinear margins of every built-in law of the thesis (its default parameters) at each point, the
+    loop broken at the actuator of the law's own command (elevator for a pitch law, aileron for a lateral
+    one), all searches at once: one row per law and point, and the reason where a law has none."""
+    from controllers import BUILTIN_CONTROLLERS, make_controller
+
+    channel_of = {scenario: channel for channel, (scenario, _, _) in CHANNELS.items()}
+    searches = [Search(name, lambda name=name: make_controller(name), point, channel_of[cls.scenario])
+                for name, cls in BUILTIN_CONTROLLERS.items() if cls.scenario in channel_of for point in points]
+    rows = []
+    for search, answer in zip(searches, search_margins(searches, make_backend)):
+        figures = answer if isinstance(answer, dict) else {"gain_margin_db": {}}
+        rows.append({"controller": search.law, "channel": search.channel, "point": search.point.label,
+                     "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
+                     "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
+                     "delay_margin_s": figures.get("delay_margin_s"),
+                     "note": "" if isinstance(answer, dict) else answer})
+    return pd.DataFrame(rows)
+
+
+def margin_cell(row) -> str:
+    """A margins_table row as the report's table shows it: gain margins below and above 1 and the delay margin,
+    '<' or '>' where the whole searched range is stable; the law's failure where it has none."""
+    if row["note"]:
+        return "no margins: " + ("diverges" if "stops as" in row["note"] else
+                                 "growing oscillation" if "oscillation" in row["note"] else "leaves 5x the demand")
+    bound_db = 20 * math.log10(GAIN_LIMIT)
+    lower, upper, delay = row["gain_margin_lower_db"], row["gain_margin_upper_db"], row["delay_margin_s"]
+    lower_text = f"<{-bound_db:+.3g}" if pd.isna(lower) else f"{lower:+.3g}"
+    upper_text = f">{bound_db:+.3g}" if pd.isna(upper) else f"{upper:+.3g}"
+    delay_text = f">{DELAY_LIMIT_S:g}" if pd.isna(delay) else f"{delay:.2g}"
+    return f"GM {lower_text}/{upper_text} dB, DM {delay_text} s"
+
+
+MARGINS_TEXT = ("Nonlinear stability margins of every thesis law (its default parameters) at Table 7.3's points, the "
+                "loop broken at the actuator of the law's own command (elevator for a pitch law on its q-step, aileron "
+                "for a lateral one on its p-step), on the native plant: GM the gain factors below and above 1 (dB), "
+                "DM the pure delay (s), at which the run still passes the stability test: it ends without divergence, "
+                f"its response stays within {BOUND_FACTOR:g} demand amplitudes over the last 10 s of a "
+                f"{TRIAL_DURATION_S:g} s run (the step held from 1 s), "
+                "and its oscillation about a quadratic trend over the last 5 s is no larger than over the 5 s before, "
+                "plus "
+                f"{GROWTH_TOLERANCE:g} of the demand. Searched out to gain factors of 1/{GAIN_LIMIT:g} and "
+                f"{GAIN_LIMIT:g} and {DELAY_LIMIT_S:g} s ('<', '>': stable over the whole range), to "
+                "0.32 dB and 0.024 s (harness/assess/margins.py); margins.csv holds the figures and each failure's "
+                "reason. These are margins of the manoeuvre, not only of the small-signal loop: held 29 s, the step "
+                "takes the aircraft far from trim (about +30 deg of pitch on the q-step; on the p-step the "
+                "aileron-only lateral laws build sideslip until the aileron saturates), so a law near the end of its "
+                "authority shows a small margin or none.")

@@ -170,8 +170,9 @@ def draw_figures(names, runs: CampaignRuns, out: Path, graded: pd.DataFrame | No
 
 def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs: CampaignRuns,
                  claims: pd.DataFrame, disagreement: pd.DataFrame | None,
-                 figures: dict[str, list[Path]] | None = None) -> dict[str, Path]:
-    """The report's files in ``out``; ``figures`` as ``draw_figures`` gives them (drawn here when None)."""
+                 figures: dict[str, list[Path]] | None = None, margins: pd.DataFrame | None = None) -> dict[str, Path]:
+    """The report's files in ``out``; ``figures`` as ``draw_figures`` gives them (drawn here when None);
+    ``margins`` as harness.assess.margins.margins_table gives them (no section without)."""
     out.mkdir(parents=True, exist_ok=True)
     files = {"metrics": out / "metrics.csv", "claims": out / "thesis_vs_ours.csv", "levels": out / "levels.csv"}
     graded.to_csv(files["metrics"], index=False)
@@ -222,6 +223,10 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
             "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", html_table(bare),
             "<p>Dropback and C* are computed, not graded: no boundary with a primary source was found.</p>",
             "<h2>The thesis's claims against ours</h2>", html_table(claims)]
+    if margins is not None:
+        files["margins"] = out / "margins.csv"
+        margins.to_csv(files["margins"], index=False)
+        _margins_section(md, body, margins)
     _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
     _section(md, body, "Verdicts that depend on the window",
              ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from "
@@ -256,24 +261,50 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     return files
 
 
+def _margins_section(md: list, body: list, margins: pd.DataFrame) -> None:
+    """The margins of every law, one row per law and a column per point, and the reasons of those without."""
+    from harness.assess.margins import MARGINS_TEXT, margin_cell
+
+    cells = margins.assign(cell=margins.apply(margin_cell, axis=1))
+    table = cells.pivot(index=["controller", "channel"], columns="point", values="cell")
+    table = table[list(dict.fromkeys(margins["point"]))].reset_index()
+    table.columns.name = None
+    failures = margins.loc[margins["note"] != "", ["controller", "point", "note"]].rename(columns={"note": "why none"})
+    _section(md, body, "Stability margins", [MARGINS_TEXT], table)
+    if len(failures):
+        _section(md, body, "Laws without margins at a point", ["Where the unaltered loop already fails the test."],
+                 failures)
+
+
 def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: int = 0,
-           progress: Callable | None = None, native_backend: Callable | None = None) -> dict:
-    """Run, grade and report. Returns the written files and the tables."""
+           progress: Callable | None = None, native_backend: Callable | None = None,
+           margins_backend: Callable | None = None) -> dict:
+    """Run, grade and report. Returns the written files and the tables. ``margins_backend`` (a backend
+    factory): also the stability margins of every thesis law at Table 7.3's points, on it."""
     from harness.assess.claims import thesis_claims
+    from harness.flight_points import THESIS_POINTS, point_by_name
 
     runs = run_campaigns(names, make_backend, seed, progress)
     series = len(runs.results)
+    total = series + PHASES_AFTER_RUNS + (margins_backend is not None)
     if progress is not None:
-        progress(series, series + PHASES_AFTER_RUNS, "grading every response (equivalent-system fits on every core)")
+        progress(series, total, "grading every response (equivalent-system fits on every core)")
     graded = grade(names, runs)
     disagreement = None
     if native_backend is not None:
         native_runs = run_campaigns(names, native_backend, seed, progress)
         disagreement = disagreements(graded, grade(names, native_runs))
     claims = thesis_claims(graded, runs)
+    margins = None
+    if margins_backend is not None:
+        from harness.assess.margins import margins_table
+
+        if progress is not None:
+            progress(series + 1, total, "stability margins of every law at the four points (on every core)")
+        margins = margins_table(margins_backend, [point_by_name(name) for name in THESIS_POINTS])
     if progress is not None:
-        progress(series + 1, series + PHASES_AFTER_RUNS, "drawing the figures and writing the report")
-    files = write_report(out, backend_name, names, graded, runs, claims, disagreement)
+        progress(total - 1, total, "drawing the figures and writing the report")
+    files = write_report(out, backend_name, names, graded, runs, claims, disagreement, margins=margins)
     if progress is not None:
-        progress(series + PHASES_AFTER_RUNS, series + PHASES_AFTER_RUNS, f"report in {out}")
-    return {"files": files, "graded": graded, "claims": claims, "summary": summary_table(graded)}
+        progress(total, total, f"report in {out}")
+    return {"files": files, "graded": graded, "claims": claims, "summary": summary_table(graded), "margins": margins}

@@ -27,10 +27,14 @@ def cmd_assess(args) -> int:
     jsbsim = backend_factory("jsbsim", dt_s=args.dt_s)
 
     show_progress = None if args.quiet else progress_bar()
+    # with the full assessment only, on the native plant on either backend (their ~3,000 trial runs would take
+    # JSBSim minutes)
+    margins = None if args.no_margins or args.campaign or args.controller else (lambda: native(False, 0))
     if args.backend == "native":
-        report = assess(names, native, "native", Path(args.out), args.seed, show_progress)
+        report = assess(names, native, "native", Path(args.out), args.seed, show_progress, margins_backend=margins)
     else:
-        report = assess(names, jsbsim, "jsbsim", Path(args.out), args.seed, show_progress, native_backend=native)
+        report = assess(names, jsbsim, "jsbsim", Path(args.out), args.seed, show_progress, native_backend=native,
+                        margins_backend=margins)
     print(markdown_table(report["summary"]))
     claims = report["claims"]
     print(f"\n{len(claims)} thesis claims compared, {int((claims['reason'] != '').sum())} differ "
@@ -55,5 +59,8 @@ def add_parsers(sub) -> None:
     assess.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
                         help=f"the native plant's equations (default {DEFAULT_EQUATIONS}; thesis: (6.21)-(6.22) as "
                              "printed); with --backend jsbsim, those of the native comparison")
+    assess.add_argument("--no-margins", action="store_true",
+                        help="leave out the stability margins of every thesis law at the four points (about 17 s; "
+                             "computed with the full assessment only, not with --campaign or --controller)")
     assess.add_argument("--quiet", action="store_true", help="no progress bar")
     assess.set_defaults(func=cmd_assess)
