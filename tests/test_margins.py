@@ -62,6 +62,13 @@ def test_margins_refuse_bad_input_in_one_sentence(capsys):
     assert "xplane" in capsys.readouterr().err
 
 
+def test_a_law_unstable_unaltered_has_no_margins_and_says_how(capsys):
+    assert main(["margins", "--controller", "pi-placement", "--point", "cruise"]) == 2
+    err = capsys.readouterr().err
+    assert "Controller 'pi-placement' does not pass the stability test on its q-step at cruise even unaltered: it " \
+           "stops as diverged at 8.5 s (alpha 45.1" in err and "Traceback" not in err
+
+
 @pytest.mark.parametrize("edge", [1.3, 7.3, 64.0])
 def test_the_search_closes_on_the_edge_of_a_known_stability_boundary(edge):
     """Driven by a known boundary (stable below ``edge``), each margin's bracket ends on the last stable value

@@ -189,8 +189,7 @@ def _trial_verdicts(jobs, make_backend: Callable[[], Backend]) -> list[list[str 
 
 def search_margins(searches: list[Search], make_backend: Callable[[], Backend]) -> list[dict | str]:
     """The nonlinear margins of every search, all searches' trials of a round in one batch: per search the
-    figures of ``nonlinear_margins``, or the sentence saying why it has none (its law fails the stability
-    test unaltered)."""
+    figures of ``nonlinear_margins``, or why it has none: how its unaltered loop fails the stability test."""
     brackets = [{name: _Bracket(nominal, far, geometric) for name, nominal, far, geometric in MARGINS}
                 for _ in searches]
     nominal: list[str | None] = [None] * len(searches)  # why the unaltered loop fails the test
@@ -217,10 +216,9 @@ def search_margins(searches: list[Search], make_backend: Callable[[], Backend]) 
             else:
                 brackets[i][name].update(job[2] if name == "delay" else job[1], reasons)
     answers: list[dict | str] = []
-    for search, margins, reason in zip(searches, brackets, nominal):
+    for margins, reason in zip(brackets, nominal):
         if reason is not None:
-            answers.append(f"{search.law} does not pass the stability test on its {CHANNELS[search.channel][0]} "
-                           f"at {search.point.label} even unaltered: {reason}; it has no margins to find")
+            answers.append(reason)
             continue
         upper, lower = margins["upper"].margin, margins["lower"].margin
         answers.append({"method": "nonlinear", "gain_margin_db": {
@@ -234,10 +232,11 @@ def nonlinear_margins(make_controller, make_backend, point: FlightPoint, channel
     """Gain factors (below and above 1) and the delay at which the law still passes the stability test."""
     if channel not in CHANNELS:
         raise HarnessError(f"Channel '{channel}' is not accepted; accepted: {', '.join(CHANNELS)}.")
-    (answer,) = search_margins([Search(f"Controller '{make_controller().name}'", make_controller, point, channel)],
-                               make_backend)
+    name = make_controller().name
+    (answer,) = search_margins([Search(name, make_controller, point, channel)], make_backend)
     if isinstance(answer, str):
-        raise HarnessError(answer + ".")
+        raise HarnessError(f"Controller '{name}' does not pass the stability test on its {CHANNELS[channel][0]} at "
+                           f"{point.label} even unaltered: {answer}; it has no margins to find.")
     return answer
 
 
@@ -315,7 +314,7 @@ def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint]
                      "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
                      "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
                      "delay_margin_s": figures.get("delay_margin_s"),
-                     "note": "" if isinstance(answer, dict) else answer})
+                     "note": "" if isinstance(answer, dict) else f"unaltered, {answer}"})
     return pd.DataFrame(rows)
 
 

@@ -272,8 +272,8 @@ def _margins_section(md: list, body: list, margins: pd.DataFrame) -> None:
     failures = margins.loc[margins["note"] != "", ["controller", "point", "note"]].rename(columns={"note": "why none"})
     _section(md, body, "Stability margins", [MARGINS_TEXT], table)
     if len(failures):
-        _section(md, body, "Laws without margins at a point", ["Where the unaltered loop already fails the test."],
-                 failures)
+        _section(md, body, "Laws without margins at a point",
+                 ["Where the unaltered loop already fails the stability test, and how."], failures)
 
 
 def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: int = 0,
