@@ -161,6 +161,9 @@ def simulate_groups(
         check_duration(duration)
     duration_s = max(durations)
     for g in groups:
+        if len(g.points) == 0:
+            raise HarnessError(f"A group of controller '{g.controller.name}' has no flight points; each group of a "
+                               "batch needs at least one.")
         for name, value in g.controller.params.items():
             if per_case(value) and len(value) != len(g.points):
                 raise HarnessError(f"Parameter {name} of controller '{g.controller.name}' has {len(value)} values for "
@@ -169,7 +172,7 @@ def simulate_groups(
     state = backend.reset(points)
     dt = backend.dt_s
     n_cases = state.n_cases
-    bounds = np.cumsum([0] + [len(g.points) for g in groups])
+    bounds = np.cumsum([0] + [len(g.points) for g in groups])  # group j holds cases bounds[j] to bounds[j + 1] - 1
     slices = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
     whole = len(groups) == 1  # one group sees the batch's own State, not a copy of it
     for g, cases in zip(groups, slices):
@@ -225,17 +228,20 @@ def simulate_groups(
                     break
                 seen = noise.seen(state) if noise else state
                 demanded = np.zeros((3, n_cases))
-                for g, cases, u, name, group_signals in zip(groups, slices, scenario_of_group, names, signals):
-                    if not alive[cases].any():
+                live_groups = np.logical_or.reduceat(alive, bounds[:-1]).tolist()
+                for g, cases, u, name, group_signals, live in zip(groups, slices, scenario_of_group, names, signals,
+                                                                  live_groups):
+                    if not live:
                         continue
                     failure = _update(g.controller, name, t, seen if whole else _cases_of(seen, cases),
                                       scenario_commands[u], group_signals, k, n_steps, demanded[:, cases])
                     if failure is not None:
                         stop_all(k, "controller-error", failure, cases)
-                        continue
-                    finite = np.isfinite(demanded[:, cases]).all(axis=0)
-                    for case in np.nonzero(alive[cases] & ~finite)[0] + cases.start:
-                        stop(int(case), k, "nonfinite-command", f"controller '{name}' returned a non-finite surface command")
+                # a non-finite command stops its own case (all groups' commands checked at once)
+                for case in np.nonzero(alive & ~np.isfinite(demanded).all(axis=0))[0]:
+                    group = int(np.searchsorted(bounds, case, side="right")) - 1
+                    stop(int(case), k, "nonfinite-command",
+                         f"controller '{names[group]}' returned a non-finite surface command")
                 if not alive.any():
                     break
                 # stopped cases are held at zero command; their numbers no longer matter
