@@ -222,9 +222,10 @@ class ScheduleTable:
 
 
 def _bracket(breakpoints: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lower breakpoint index and fraction of x in its interval, clamped to the table."""
-    x = np.clip(x, breakpoints[0], breakpoints[-1])
-    i = np.clip(np.searchsorted(breakpoints, x, side="right") - 1, 0, len(breakpoints) - 2)
+    """Lower breakpoint index and fraction of x in its interval, clamped to the table (np.minimum and
+    np.maximum: np.clip's own overhead is most of its cost at these sizes)."""
+    x = np.minimum(np.maximum(x, breakpoints[0]), breakpoints[-1])
+    i = np.minimum(np.searchsorted(breakpoints, x, side="right") - 1, len(breakpoints) - 2)
     return i, (x - breakpoints[i]) / (breakpoints[i + 1] - breakpoints[i])
 
 
