@@ -6,6 +6,8 @@
 - simulate_s: every campaign's series, in lockstep batches dealt over the cores;
 - grade_s: metrics over the graded windows, verdicts and the 150 equivalent-system fits (on every core);
 - claims_s: the thesis's claims beside ours;
+- margins_s: the stability margins of every thesis law at the four points (three rounds of trial batches,
+  dealt over the cores);
 - figures_s: the campaigns' figures (matplotlib, on every core);
 - report_s: writing the tables, report.md and index.html;
 - cores: the cores the shares were dealt over.
@@ -27,6 +29,8 @@ def phases() -> dict[str, float]:
     start = time.perf_counter()
     from harness.assess import campaigns, grading, report
     from harness.assess.claims import thesis_claims
+    from harness.assess.margins import margins_table
+    from harness.flight_points import THESIS_POINTS, point_by_name
     from harness.parallel import cores
 
     native = campaigns.backend_factory("native")
@@ -44,10 +48,13 @@ def phases() -> dict[str, float]:
         claims = thesis_claims(graded, runs)
         figures["claims_s"] = time.perf_counter() - start
         start = time.perf_counter()
+        margins = margins_table(lambda: native(False, 0), [point_by_name(name) for name in THESIS_POINTS])
+        figures["margins_s"] = time.perf_counter() - start
+        start = time.perf_counter()
         drawn = report.draw_figures(names, runs, out, graded)
         figures["figures_s"] = time.perf_counter() - start
         start = time.perf_counter()
-        report.write_report(out, "native", names, graded, runs, claims, None, drawn)
+        report.write_report(out, "native", names, graded, runs, claims, None, drawn, margins)
         figures["report_s"] = time.perf_counter() - start
     figures["cores"] = cores()
     return figures

@@ -17,10 +17,12 @@
   100,000-case sweep; about two minutes);
 - closed_loop_batch_aircraft_steps_per_s: 1,000 do-smc-p q-step cases in lockstep through the runner
   (controller, recording of the tracked signals, divergence watch), aircraft-steps per second;
-- assess_native_s: the wall time of the full assessment on the native backend (all campaigns, report
-  written to a temporary folder), once; jsbsim_600k_frames_s: what bare fdm.run() needs for 600,000
-  frames (its time per frame above, times 600,000); assess_vs_jsbsim_frames_ratio: the first over the
-  second (--no-assess leaves the three out; --assess is kept for old scripts and changes nothing);
+- assess_native_s: the wall time of the full assessment on the native backend (all campaigns and the
+  stability margins of every law, report written to a temporary folder), once; assess_no_margins_s: the
+  same with --no-margins (the assessment as it stood before the margins joined it); jsbsim_600k_frames_s:
+  what bare fdm.run() needs for 600,000 frames (its time per frame above, times 600,000);
+  assess_vs_jsbsim_frames_ratio and assess_no_margins_vs_jsbsim_frames_ratio: each assessment over that
+  (--no-assess leaves these out; --assess is kept for old scripts and changes nothing);
 - cli_startup_ratio: the wall time of ``b747-harness points`` over ``python -c "import numpy"``, each
   the best of five fresh processes.
 Each figure is the best of three repetitions of at least --seconds of work.
@@ -159,12 +161,15 @@ def main() -> int:
 
         from harness.cli import main as cli_main
 
-        with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
-            start = time.perf_counter()
-            cli_main(["assess", "--out", out, "--quiet"])
-            figures["assess_native_s"] = time.perf_counter() - start
+        for key, options in (("assess_native_s", []), ("assess_no_margins_s", ["--no-margins"])):
+            with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
+                start = time.perf_counter()
+                cli_main(["assess", "--out", out, "--quiet", *options])
+                figures[key] = time.perf_counter() - start
         figures["jsbsim_600k_frames_s"] = 600_000 * bare_s / jsbsim_steps
         figures["assess_vs_jsbsim_frames_ratio"] = figures["assess_native_s"] / figures["jsbsim_600k_frames_s"]
+        figures["assess_no_margins_vs_jsbsim_frames_ratio"] = (figures["assess_no_margins_s"]
+                                                               / figures["jsbsim_600k_frames_s"])
     if args.sweep:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from sweep import sweep_figures
