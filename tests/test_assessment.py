@@ -124,7 +124,8 @@ def test_the_full_assessment_keeps_its_definitions(tmp_path):
     assert not any("rise time about 1 s" in c and s == "9.6.1" for c, s in zip(claims["claim"],
                                                                              claims["thesis_section"]))
     # every built-in law with a command of its own at the four points, as `margins` finds them one by one
-    margins = pd.read_csv(tmp_path / "margins.csv", keep_default_na=False)
+    margins = pd.read_csv(tmp_path / "margins.csv")
+    margins["note"] = margins["note"].fillna("")
     assert len(margins) == 19 * 4 and set(margins["point"]) == {"climb", "cruise", "descent", "approach"}
     cruise = margins[(margins["controller"] == "pitch-rate-feedback") & (margins["point"] == "cruise")].iloc[0]
     alone = nonlinear_margins(lambda: make_controller("pitch-rate-feedback"), NativeBackend,
