@@ -151,6 +151,26 @@ def classical_figures(point_name: str = "FC8") -> dict:
     return {"design_point": point_name, "pitch_rate_feedback": prf, "pi_pole_placement": pi, "cstar": cstar}
 
 
+def elevator_loop(controller: Controller, point, channel: str, feedback: dict):
+    """L(s) = A(s) sum_j K_j(s) G_j(s), python-control's, the loop broken at the elevator actuator's input
+    (negative feedback): the law with its command at zero is elevator = -sum_j K_j(s) x_j, ``feedback``
+    maps the longitudinal states it feeds back (harness.linear's names) to K_j (a number or a transfer
+    function); A(s) is the elevator actuator of Table 7.1, G_j(s) the state x_j per elevator of the plant
+    linearised at the point (actuator limits left out: the linear loop)."""
+    import control
+
+    from harness.plant.actuators import actuator_specs
+
+    if channel != "elevator":
+        raise HarnessError(f"Controller '{controller.name}' closes no loop on the {channel}; its channel is the elevator.")
+    longitudinal, _ = linearise(point)
+    rows = np.eye(len(longitudinal.states))
+    loop = sum(gain * control.ss(longitudinal.a, longitudinal.b, rows[[longitudinal.states.index(name)]], 0)
+               for name, gain in feedback.items())
+    spec = actuator_specs()["elevator"]
+    return control.tf(list(spec.numerator), list(spec.denominator)) * loop
+
+
 class PitchRateFeedback(Controller):
     name = "pitch-rate-feedback"
     description = "pitch-rate feedback with the gain in the forward path"
@@ -162,19 +182,8 @@ class PitchRateFeedback(Controller):
         return Surfaces(self.params["K"] * (command.q_cmd_rad_s - state.q_rad_s), zeros, zeros)
 
     def loop_transfer(self, point, channel: str):
-        """L(s) = K A(s) G_q(s), the loop broken at the elevator actuator's input (negative feedback): the
-        law's gain, the elevator actuator (Table 7.1) and q per elevator of the plant linearised at the point."""
-        import control
-
-        from harness.plant.actuators import actuator_specs
-
-        if channel != "elevator":
-            raise HarnessError(f"Controller '{self.name}' closes no loop on the {channel}; its channel is the elevator.")
-        longitudinal, _ = linearise(point)
-        q = longitudinal.states.index("q_rad_s")
-        airframe = control.ss(longitudinal.a, longitudinal.b, np.eye(len(longitudinal.states))[[q]], 0)
-        spec = actuator_specs()["elevator"]
-        return float(self.params["K"]) * control.tf(list(spec.numerator), list(spec.denominator)) * airframe
+        """L(s) = K A(s) G_q(s) (``elevator_loop``): elevator = -K q."""
+        return elevator_loop(self, point, channel, {"q_rad_s": float(self.params["K"])})
 
 
 class PIPlacement(Controller):
@@ -198,6 +207,14 @@ class PIPlacement(Controller):
         zeros = np.zeros(state.n_cases)
         return Surfaces(elevator, zeros, zeros)
 
+    def loop_transfer(self, point, channel: str):
+        """``elevator_loop``: elevator = -(Kw w + (Kq - Ki / s) q), the integral of the error in continuous time."""
+        import control
+
+        p = self.params
+        return elevator_loop(self, point, channel, {"w_fps": float(p["Kw"]),
+                                                    "q_rad_s": control.tf([float(p["Kq"]), -float(p["Ki"])], [1, 0])})
+
 
 class CStar(Controller):
     name = "cstar"
@@ -219,6 +236,12 @@ class CStar(Controller):
         elevator = -self.params["gain"] * (self.cstar_per_q * command.q_cmd_rad_s - cstar)
         zeros = np.zeros(state.n_cases)
         return Surfaces(elevator, zeros, zeros)
+
+    def loop_transfer(self, point, channel: str):
+        """``elevator_loop``: elevator = gain C* = -sum_j (-gain c_j) x_j, the C* blend of the design point."""
+        gain = float(self.params["gain"])
+        return elevator_loop(self, point, channel, {name: -gain * float(c) for name, c in
+                                                    zip(("u_fps", "w_fps", "q_rad_s", "theta_rad"), self.coefficients)})
 
 
 CLASSICAL_CONTROLLERS = [PitchRateFeedback, PIPlacement, CStar]

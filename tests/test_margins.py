@@ -41,18 +41,22 @@ def test_the_loop_break_scales_and_delays_its_channel_only():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("controller", ["pitch-rate-feedback", "ndi-pi", "do-smc-p"])
+@pytest.mark.parametrize("controller", ["pitch-rate-feedback", "cstar", "ndi-pi", "do-smc-p"])
 def test_margins_are_finite_at_cruise_and_a_linear_law_s_agree(capsys, tmp_path, controller):
+    """The nonlinear search against python-control's margins of the law's own L(s). Measured at cruise:
+    pitch-rate-feedback +21.4 dB / 0.696 s against +23.1 dB / 0.670 s; C* 0.432 s against 0.419 s (its gain
+    margin, +16 dB against +20 dB, is cut by the actuator's rate limit, which the linear loop leaves out)."""
     assert main(["margins", "--controller", controller, "--point", "cruise", "--out", str(tmp_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["method"] == "nonlinear" and report["channel"] == "elevator"
     assert report["gain_margin_db"]["upper"] > 0 and 0 < report["delay_margin_s"] < 3
-    if controller == "pitch-rate-feedback":
+    if controller in ("pitch-rate-feedback", "cstar"):
         linear = report["linear"]
-        assert report["gain_margin_db"]["upper"] == pytest.approx(linear["gain_margin_db"]["upper"], rel=0.10)
         assert report["delay_margin_s"] == pytest.approx(linear["delay_margin_s"], rel=0.10)
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["pitch-rate-feedback_cruise_elevator_bode.png",
-                                                             "pitch-rate-feedback_cruise_elevator_nichols.png"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == [f"{controller}_cruise_elevator_bode.png",
+                                                             f"{controller}_cruise_elevator_nichols.png"]
+    if controller == "pitch-rate-feedback":
+        assert report["gain_margin_db"]["upper"] == pytest.approx(report["linear"]["gain_margin_db"]["upper"], rel=0.10)
 
 
 def test_margins_refuse_bad_input_in_one_sentence(capsys):
@@ -91,3 +95,25 @@ def test_a_range_stable_throughout_has_no_margin_within_it():
         values = bracket.trials()
         bracket.update(values, [None] * len(values))
     assert bracket.margin is None and bracket.rounds == ROUNDS and len(bracket.trials()) == 0
+
+
+def test_the_pi_law_s_loop_is_its_state_feedback_with_the_integral_in_continuous_time():
+    """L(s) of pi-placement against the same loop written out by hand: elevator = -(Kw w + (Kq - Ki/s) q)
+    through the actuator and the linearised airframe, at a few frequencies."""
+    import control
+
+    from harness.linear import linearise
+    from harness.plant.actuators import actuator_specs
+
+    law = make_controller("pi-placement")
+    point = point_by_name("cruise")
+    loop = law.loop_transfer(point, "elevator")
+    model = linearise(point)[0]
+    spec = actuator_specs()["elevator"]
+    for w in (0.05, 0.5, 2.0, 10.0):
+        s = 1j * w
+        per_elevator = np.linalg.solve(s * np.eye(4) - model.a, model.b[:, 0])  # [u w q theta] per elevator
+        actuator = np.polyval(spec.numerator, s) / np.polyval(spec.denominator, s)
+        p = law.params
+        by_hand = actuator * (p["Kw"] * per_elevator[1] + (p["Kq"] - p["Ki"] / s) * per_elevator[2])
+        assert complex(control.evalfr(loop, s)) == pytest.approx(by_hand, rel=1e-9)
