@@ -9,10 +9,14 @@ figures.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 from harness.containment import Child, wait_any
+from harness.errors import HarnessError
+
+SCHEDULER_TIMEOUT_S = 10.0  # how long a Dask scheduler may take to answer
 
 
 def cores() -> int:
@@ -66,3 +70,28 @@ def map_forked(function: Callable, items: Sequence, workers: int | None = None,
         for child in running.values():
             child.kill()
     return answers
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str, workers: int) -> Iterator:
+    """A Dask client on the scheduler at ``scheduler`` (tcp://HOST:PORT), or on a LocalCluster of ``workers``
+    single-threaded worker processes for ``local``; closed (with its cluster) on leaving. A scheduler that
+    does not answer is refused in one sentence."""
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
+                           dashboard_address=None) if scheduler == "local" else None
+    try:
+        client = Client(cluster if cluster is not None else scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise HarnessError(f"Cannot reach the Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT_S:g} s "
+                           f"({type(exc).__name__}); give a running scheduler's address (tcp://HOST:PORT) or local."
+                           ) from None
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -27,6 +27,8 @@ def test_tuning_do_smc_p_s_kp_is_no_worse_than_the_thesis_s_gain(capsys, tmp_pat
     (["--param", "design_point=0:1"], "Parameter 'design_point' cannot be tuned; numeric parameters: k, delta"),
     (["--param", "kp"], "write it as NAME=LOW:HIGH"),
     (["--param", "kp=0.2:4", "--budget", "3"], "--budget 3 is not accepted"),
+    (["--param", "kp=0.2:4", "--workers", "2"], "--workers applies to a Dask cluster: give --scheduler local"),
+    (["--param", "kp=0.2:4", "--scheduler", "local", "--workers", "0"], "--workers 0 is not accepted; use 1 or more."),
 ])
 def test_tuning_refuses_bad_input_in_one_sentence(capsys, arguments, message):
     assert main(["tune", "--controller", "do-smc-p", *arguments]) == 2
@@ -83,3 +85,17 @@ def test_an_outside_plug_in_is_tuned_as_a_thesis_law_is(capsys):
                  "--points", "cruise,approach", "--json"])
     report = json.loads(capsys.readouterr().out)
     assert code == 0 and report["cost"] <= report["default_cost"] and 2 <= report["best"]["q_weight"] <= 80
+
+
+@pytest.mark.slow
+def test_generations_on_a_dask_cluster_give_the_same_designs_and_costs(capsys):
+    """Each generation dealt over a LocalCluster's two workers, a batch each: a design's cost does not depend
+    on its batch, so the search is the one run here."""
+    arguments = ["tune", "--controller", "do-smc-p", "--param", "kp=0.2:4", "--budget", "20", "--points",
+                 "cruise,approach", "--seed", "1", "--json"]
+    reports = []
+    for extra in ([], ["--scheduler", "local", "--workers", "2"]):
+        assert main([*arguments, *extra]) == 0
+        reports.append(json.loads(capsys.readouterr().out))
+    local, dask = reports
+    assert dask["best"] == local["best"] and dask["cost"] == local["cost"] and dask["history"] == local["history"]

@@ -97,13 +97,14 @@ def run_duration_s(scenario) -> float:
 
 def design_costs(make_controller, make_backend, designs: np.ndarray, names: list[str], fixed: dict,
                  points: list[tuple[str, FlightPoint]], scenario_name: str, samples: list[tuple] = ((),),
-                 per_case: bool = True) -> np.ndarray:
+                 per_case: bool = True, grading_workers: int | None = None) -> np.ndarray:
     """The cost of each design (columns of ``designs``, one row per tuned parameter): all designs at all
     points and uncertainty samples (each a tuple of (derivative, scale factor)) as one batch, the worst
     case's cost each. ``make_backend(derivative_scales)`` builds the native plant for the batch. With
     ``per_case`` one controller instance holds every design as per-case parameters (the thesis's laws);
     without, each design is an instance of its own, all in the same lockstep batch (a plug-in's law
-    need not be written for arrays)."""
+    need not be written for arrays). The cases are graded on ``grading_workers`` cores (default all; 1 in a
+    Dask worker, which may not fork)."""
     from harness.plant.aircraft_data import TABLE_QUANTITIES
 
     scenario = scenario_by_name(scenario_name)
@@ -125,17 +126,29 @@ def design_costs(make_controller, make_backend, designs: np.ndarray, names: list
     duration_s = run_duration_s(scenario)
     results = [r for group in simulate_groups(make_backend(scales), groups, duration_s=duration_s) for r in group]
     cases = [(r, scenario, *combos[i % n_combos][:2]) for i, r in enumerate(results)]
-    costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, cores()))
+    workers = cores() if grading_workers is None else grading_workers
+    costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, workers), workers)
     flat = np.array([c for share in costs for c in share])
     return flat.reshape(n_designs, n_combos).max(axis=1)
 
 
 def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], default: dict[str, float],
          fixed: dict, points: list[tuple[str, FlightPoint]], scenario_name: str, budget: int, seed: int,
-         samples: list[tuple] = ((),), per_case: bool = True) -> Tuning:
+         samples: list[tuple] = ((),), per_case: bool = True, client=None) -> Tuning:
     """Differential evolution within ``bounds`` for about ``budget`` evaluations (designs), vectorised: each
-    generation one batch. The default design seeds the population when it lies within the bounds."""
+    generation one batch, or, with a Dask ``client`` (harness.parallel.dask_client), one batch on each of its
+    workers. A design's cost does not depend on its batch, so both give the same designs and costs. The
+    default design seeds the population when it lies within the bounds."""
     from scipy.optimize import differential_evolution
+
+    def costs_of(x: np.ndarray) -> np.ndarray:
+        if client is None:
+            return design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples,
+                                per_case)
+        chunks = [c for c in np.array_split(x, len(client.scheduler_info()["workers"]) or 1, axis=1) if c.shape[1]]
+        futures = [client.submit(design_costs, make_controller, make_backend, chunk, names, fixed, points,
+                                 scenario_name, samples, per_case, 1, pure=False) for chunk in chunks]
+        return np.concatenate(client.gather(futures))
 
     names = list(bounds)
     population = max(5, min(20, budget // 10 // len(names)))  # designs per generation: popsize x parameters
@@ -148,7 +161,7 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
     def objective(x: np.ndarray) -> np.ndarray:
         nonlocal evaluations, default_cost
         x = np.atleast_2d(x.T).T if x.ndim == 1 else x
-        costs = design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples, per_case)
+        costs = costs_of(x)
         evaluations += x.shape[1]
         default_columns = np.flatnonzero(np.all(x == x0[:, None], axis=0))
         if default_cost is None and default_columns.size:
@@ -163,8 +176,7 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
                                       seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
                                       x0=x0 if inside else None)
     if default_cost is None:  # outside the bounds: not a member of any generation
-        default_cost = float(design_costs(make_controller, make_backend, x0[:, None], names, fixed, points,
-                                          scenario_name, samples, per_case)[0])
+        default_cost = float(costs_of(x0[:, None])[0])
     best_cost = float(solution.fun)
     if best_cost > default_cost:
         raise HarnessError("The tuner found no design as good as the default; widen the bounds or the budget.")

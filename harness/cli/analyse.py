@@ -139,10 +139,23 @@ def cmd_tune(args) -> int:
     start = time.perf_counter()
     builtin = args.controller in BUILTIN_CONTROLLERS
 
+    if args.workers is not None and args.workers < 1:
+        raise HarnessError(f"--workers {args.workers} is not accepted; use 1 or more.")
+    if args.workers is not None and args.scheduler is None:
+        raise HarnessError("--workers applies to a Dask cluster: give --scheduler local (or a scheduler's address).")
+
     def search():
-        return tune(lambda params: make_controller(args.controller, params),
-                    lambda scales: make_backend("native", derivative_scales=scales),
-                    bounds, default, fixed, points, args.scenario, args.budget, args.seed, samples, per_case=builtin)
+        def run(client=None):
+            return tune(lambda params: make_controller(args.controller, params),
+                        lambda scales: make_backend("native", derivative_scales=scales), bounds, default, fixed,
+                        points, args.scenario, args.budget, args.seed, samples, per_case=builtin, client=client)
+
+        if args.scheduler is None:
+            return run()
+        from harness.parallel import cores, dask_client
+
+        with dask_client(args.scheduler, args.workers or cores()) as client:
+            return run(client)
 
     if builtin:
         result = search()
@@ -274,6 +287,10 @@ def add_parsers(sub) -> None:
     tune.add_argument("--samples", type=int, default=0, help="robust design: uncertainty samples per point (default 0)")
     tune.add_argument("--derivatives", default=None, metavar="NAME=FRACTION,...",
                       help="derivatives scaled within +-FRACTION in those samples, e.g. Mde=0.2,Mq=0.2")
+    tune.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
+                      help="evaluate each generation on a Dask cluster, one batch per worker: a scheduler address, "
+                           "or local for a LocalCluster (as sweeps do; the same designs and costs as without)")
+    tune.add_argument("--workers", type=int, default=None, help="with --scheduler local: its workers (default: the cores)")
     tune.add_argument("--out", default=None, metavar="DIR", help="write history.csv and history.png into DIR")
     tune.add_argument("--json", action="store_true", help="print one JSON object")
     tune.set_defaults(func=cmd_tune)

@@ -27,15 +27,14 @@ import numpy as np
 import pandas as pd
 
 from harness.plant.aircraft_data import TABLE_QUANTITIES
-from harness.errors import HarnessError
 from harness.metrics import METRIC_KEYS
+from harness.parallel import dask_client
 from harness.progress import show
 from harness.runner import CASE_TIME_LIMIT_S
 from harness.sweep.spec import Case, SweepSpec
 from harness.sweep.store import ResultStore
 
 WORKER_LOST = "worker lost twice"
-SCHEDULER_TIMEOUT_S = 10.0
 
 
 def work_units(spec: SweepSpec, skip: set[str] = frozenset()) -> Iterator[tuple[str, list[Case]]]:
@@ -244,19 +243,9 @@ def _run_children(units, spec: SweepSpec, workers: int, store_unit) -> None:
 
 
 def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True,
-                           dashboard_address=None) if scheduler == "local" else None
-    try:
-        client = Client(cluster if cluster is not None else scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        if cluster is not None:
-            cluster.close()
-        raise HarnessError(f"Cannot reach the Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT_S:g} s "
-                           f"({type(exc).__name__}); give a running scheduler's address (tcp://HOST:PORT) or local."
-                           ) from None
-    try:
+    with dask_client(scheduler, workers) as client:
         in_flight = {}
         queue = as_completed()
         for unit_key, cases in itertools.islice(units, 2 * max(workers, 1)):
@@ -274,7 +263,3 @@ def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) 
                 new = client.submit(run_unit, nxt[1], spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
                 in_flight[new.key] = nxt
                 queue.add(new)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
