@@ -9,10 +9,10 @@ level-flight pitch rate q0 of the round Earth (see harness.jsbsim.model), as the
 
 from __future__ import annotations
 
+import functools
 import math
 import subprocess
 import sys
-from functools import lru_cache
 from pathlib import Path
 from typing import Sequence
 
@@ -61,7 +61,7 @@ os._exit(0)
 """
 
 
-@lru_cache(maxsize=None)
+@functools.lru_cache(maxsize=None)
 def _validate(root: str, aircraft_file: str, mtime_ns: int) -> None:
     done = subprocess.run([sys.executable, "-c", _PROBE, root, AIRCRAFT_NAME], capture_output=True, text=True,
                           timeout=120)
@@ -163,9 +163,11 @@ class JSBSimBackend(BackendBase):
         self._q0 = np.array([level_flight_pitch_rate(r) for r in self._references])
         self._fdms = [self._new_fdm(r, q0, i) for i, (r, q0) in enumerate(zip(self._references, self._q0))]
         managers = [fdm.get_property_manager() for fdm in self._fdms]
-        # the property nodes' bound methods, per case (they keep their nodes)
+        # per case, what a step calls, bound once: run, the three command writes and the reads (property nodes'
+        # bound methods, which keep their nodes)
         self._getters = [[pm.get_node(name).get_double_value for name in READ_EVERY_STEP] for pm in managers]
-        self._setters = [[pm.get_node(name).set_double_value for name in COMMAND_PROPERTIES] for pm in managers]
+        self._calls = [(fdm.run, *(pm.get_node(name).set_double_value for name in COMMAND_PROPERTIES), getters)
+                       for fdm, pm, getters in zip(self._fdms, managers, self._getters)]
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
         self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
         self._steps = 0
@@ -173,37 +175,33 @@ class JSBSimBackend(BackendBase):
         # per case, the properties read at the last three frames (k - 2, k - 1, k); at run_ic JSBSim starts
         # its derivative history with the current values, which the first frame repeated stands for
         self._frames = [(values, values, values) for values in first]
-        self._state = self._next_frame_state()
+        self._state = LazyState(functools.partial(self._read, self._frames, [(0.0, 0.0, 0.0)] * len(first), 0))
         return self._state
 
     def step(self, commands: Surfaces) -> State:
-        n = len(self._fdms)
+        n = len(self._calls)
         surfaces = [c.tolist() if isinstance(c, np.ndarray) and c.shape == (n,) else None for c in commands]
         if None in surfaces:
             surfaces = [c.tolist() for c in Surfaces(*commands).for_cases(n)]
         per_case = list(zip(*surfaces))
         frames = []
-        for fdm, (set_elevator, set_aileron, set_rudder), getters, (elevator, aileron, rudder), (_, before, now) in zip(
-                self._fdms, self._setters, self._getters, per_case, self._frames):
+        append = frames.append
+        for (run, set_elevator, set_aileron, set_rudder, getters), (elevator, aileron, rudder), (_, before, now) in zip(
+                self._calls, per_case, self._frames):
             set_elevator(elevator)
             set_aileron(aileron)
             set_rudder(rudder)
             try:
-                fdm.run()
+                run()
             except self._jsbsim.BaseError as exc:
                 raise HarnessError(f"JSBSim stopped at {sample_time_s(self._steps, self.dt_s)} s: {exc}") from None
-            frames.append((before, now, [get() for get in getters]))
+            append((before, now, [get() for get in getters]))
         self._frames = frames
         self._steps += 1
-        self._state = self._next_frame_state(per_case)
+        # the State of this frame, built when first read (harness.state.LazyState) from the frames so far;
+        # step() replaces the list of frames, never changes it
+        self._state = LazyState(functools.partial(self._read, frames, per_case, self._steps))
         return self._state
-
-    def _next_frame_state(self, commands: list[tuple[float, float, float]] | None = None) -> State:
-        """The State of this frame, built when it is first read (harness.state.LazyState) from the frames
-        read so far (``_read``)."""
-        frames, steps = self._frames, self._steps  # step() replaces the list, never changes it
-        commands = commands or [(0.0, 0.0, 0.0)] * len(frames)
-        return LazyState(lambda: self._read(frames, commands, steps))
 
     def _read(self, frames: list[tuple], commands: list[tuple[float, float, float]], steps: int) -> np.ndarray:
         """The State one frame ahead, built case by case in plain floats (JSBSim cases are stepped one by one),
