@@ -24,12 +24,35 @@ def _panels(campaign) -> list[tuple[str, str, object]]:
                               for s in campaign.series for p in s.points))
 
 
+# the campaign figures' margins, in inches: fixed, since their labels are of fixed kinds (tight_layout
+# measured every label's extent and took a third of a figure's time)
+_LEFT_IN, _RIGHT_IN, _BOTTOM_IN, _TITLE_LINE_IN, _PANEL_TITLE_IN = 0.75, 2.6, 0.55, 0.24, 0.35
+_PANEL_GAP_W_IN, _PANEL_GAP_H_IN = 0.75, 0.8
+_TITLE_CHARACTERS_PER_IN = 10  # of the suptitle at the "medium" size
+
+
+def _fixed_layout(fig, rows: int, columns: int, title: str) -> None:
+    """Panels in a rows x columns grid with room for tick labels, axis labels and panel titles, the legend
+    in the right-hand 2.6 in, and ``title`` wrapped to the panels' width and centred over them."""
+    import textwrap
+
+    width, height = fig.get_figwidth(), fig.get_figheight()
+    left, right = _LEFT_IN / width, 1 - _RIGHT_IN / width
+    lines = textwrap.wrap(title, int((right - left) * width * _TITLE_CHARACTERS_PER_IN))
+    fig.suptitle("\n".join(lines), x=(left + right) / 2, fontsize="medium")
+    bottom, top = _BOTTOM_IN / height, 1 - (0.15 + _TITLE_LINE_IN * len(lines) + _PANEL_TITLE_IN) / height
+    panel_w = (right - left) * width / columns
+    panel_h = (top - bottom) * height / rows
+    fig.subplots_adjust(left=left, right=right, bottom=bottom, top=top,
+                        wspace=_PANEL_GAP_W_IN / max(panel_w - _PANEL_GAP_W_IN, 0.5),
+                        hspace=_PANEL_GAP_H_IN / max(panel_h - _PANEL_GAP_H_IN, 0.5))
+
+
 def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: str | None = None,
                     truth_column: str | None = None) -> Path:
     """One panel per flight point (and tracked signal): every series' graded signal (or ``signal_column``)
     in the units a person reads, the command dashed, the 5 % band of a step command and, on a pitch-rate
     step, the Table 7.2 overshoot limit; the legend beside the panels. At 150 dpi, at least 1,000 px wide."""
-    import textwrap
 
     import matplotlib
 
@@ -83,8 +106,7 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
         for handle, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, handle)
     fig.legend(list(handles.values()), list(handles), loc="upper right", fontsize="x-small", frameon=False)
-    fig.suptitle("\n".join(textwrap.wrap(f"{campaign.title} (thesis Fig. {campaign.figures})", 110)), fontsize="medium")
-    fig.tight_layout(rect=(0, 0, 1 - 2.5 / fig.get_figwidth(), 1))
+    _fixed_layout(fig, rows, columns, f"{campaign.title} (thesis Fig. {campaign.figures})")
     fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
