@@ -154,4 +154,7 @@ def test_assess_takes_an_outside_controller_by_any_path_and_gives_it_its_own_row
     assert EXAMPLE_FILE in levels.index and levels.loc[EXAMPLE_FILE].between(1, 4).all()
     card = pd.read_csv(out / "scorecard.csv")
     assert sorted(set(card["series"])) == ["LQRPitchRate (outside)", "do-smc-p"]
+    margins = pd.read_csv(out / "margins.csv")  # its own margins, named as the scorecard names it
+    assert list(margins["controller"].unique()) == ["LQRPitchRate (outside)"] and len(margins) == 4
+    assert (margins["gain_margin_upper_db"] > 0).all() and (margins["delay_margin_s"] > 0).all()
     assert "Thesis Fig. -." not in (out / "report.md").read_text()

@@ -298,32 +298,62 @@ def loop_figures(loop, out, stem: str, margins: dict) -> list:
     return written
 
 
-def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint]) -> pd.DataFrame:
-    """The nonlinear margins of every built-in law of the thesis (its default parameters) at each point, the
-    loop broken at the actuator of the law's own command (elevator for a pitch law, aileron for a lateral
-    one), all searches at once: one row per law and point, and the reason where a law has none."""
+OUTSIDE_TIME_LIMIT_S = 600.0  # wall time an outside controller's margin searches may take in their process
+
+
+def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint],
+                  controllers: list[str] | None = None) -> pd.DataFrame:
+    """The nonlinear margins of each controller (its default parameters) at each point, the loop broken at
+    the actuator of the law's own command (elevator for a pitch law, aileron for a lateral one): one row per
+    law and point, and the reason where a law has none. ``controllers`` defaults to every built-in law with a
+    command of its own, all searched at once; an outside controller (a reference as ``assess --controller``
+    takes it, its row named as the scorecard names it) is searched in a child process of its own (harness.containment),
+    so that nothing it does can take the assessment down."""
     from controllers import BUILTIN_CONTROLLERS, make_controller
+    from controllers.loading import resolve_controller
+    from harness.assess.scorecard import series_name
+    from harness.containment import run_contained
 
     channel_of = {scenario: channel for channel, (scenario, _, _) in CHANNELS.items()}
-    searches = [Search(name, lambda name=name: make_controller(name), point, channel_of[cls.scenario])
-                for name, cls in BUILTIN_CONTROLLERS.items() if cls.scenario in channel_of for point in points]
+    if controllers is None:
+        controllers = [name for name, cls in BUILTIN_CONTROLLERS.items() if cls.scenario in channel_of]
+    outside = [name for name in controllers if name not in BUILTIN_CONTROLLERS]
+    searches = {name: [Search(series_name(name, ()), lambda name=name: make_controller(name), point,
+                              channel_of.get(getattr(resolve_controller(name), "scenario", "q-step"), "elevator"))
+                       for point in points] for name in controllers}
+    def notes(answers) -> list:  # figures, or why there are none
+        return [a if isinstance(a, dict) else f"unaltered, {a}" for a in answers]
+
+    builtin = [search for name in controllers if name not in outside for search in searches[name]]
+    found = dict(zip((id(search) for search in builtin), notes(search_margins(builtin, make_backend))))
+    for name in outside:
+        outcome = run_contained(search_margins, (searches[name], make_backend), OUTSIDE_TIME_LIMIT_S, daemon=False)
+        answers = notes(outcome.value) if outcome.failure is None else [f"its search failed: {outcome.failure}"] * len(
+            points)
+        found.update(zip((id(search) for search in searches[name]), answers))
     rows = []
-    for search, answer in zip(searches, search_margins(searches, make_backend)):
+    for search in (search for name in controllers for search in searches[name]):
+        answer = found[id(search)]
         figures = answer if isinstance(answer, dict) else {"gain_margin_db": {}}
         rows.append({"controller": search.law, "channel": search.channel, "point": search.point.label,
                      "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
                      "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
                      "delay_margin_s": figures.get("delay_margin_s"),
-                     "note": "" if isinstance(answer, dict) else f"unaltered, {answer}"})
+                     "note": "" if isinstance(answer, dict) else answer})
     return pd.DataFrame(rows)
+
+
+# a failure's note (instability's reasons, margins_table's) as the table's cell says it, first match
+_FAILURE_TAGS = (("search failed", "its search failed"), ("stops as diverged", "diverges"), ("stops as", "stops early"),
+                 ("not finite", "not finite"), ("demand amplitudes in the last", f"leaves {BOUND_FACTOR:g}x the demand"),
+                 ("oscillation", "growing oscillation"), ("", "fails the test"))
 
 
 def margin_cell(row) -> str:
     """A margins_table row as the report's table shows it: gain margins below and above 1 and the delay margin,
     '<' or '>' where the whole searched range is stable; the law's failure where it has none."""
     if row["note"]:
-        return "no margins: " + ("diverges" if "stops as" in row["note"] else
-                                 "growing oscillation" if "oscillation" in row["note"] else "leaves 5x the demand")
+        return "no margins: " + next(tag for phrase, tag in _FAILURE_TAGS if phrase in row["note"])
     bound_db = 20 * math.log10(GAIN_LIMIT)
     lower, upper, delay = row["gain_margin_lower_db"], row["gain_margin_upper_db"], row["delay_margin_s"]
     lower_text = f"<{-bound_db:+.3g}" if pd.isna(lower) else f"{lower:+.3g}"
@@ -332,7 +362,7 @@ def margin_cell(row) -> str:
     return f"GM {lower_text}/{upper_text} dB, DM {delay_text} s"
 
 
-MARGINS_TEXT = ("Nonlinear stability margins of every thesis law (its default parameters) at Table 7.3's points, the "
+MARGINS_TEXT = ("Nonlinear stability margins of each law in the table (its default parameters) at Table 7.3's points, the "
                 "loop broken at the actuator of the law's own command (elevator for a pitch law on its q-step, aileron "
                 "for a lateral one on its p-step), on the native plant: GM the gain factors below and above 1 (dB), "
                 "DM the pure delay (s), at which the run still passes the stability test: it ends without divergence, "

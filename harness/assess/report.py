@@ -278,9 +278,10 @@ def _margins_section(md: list, body: list, margins: pd.DataFrame) -> None:
 
 def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: int = 0,
            progress: Callable | None = None, native_backend: Callable | None = None,
-           margins_backend: Callable | None = None) -> dict:
+           margins_backend: Callable | None = None, margins_of: list[str] | None = None) -> dict:
     """Run, grade and report. Returns the written files and the tables. ``margins_backend`` (a backend
-    factory): also the stability margins of every thesis law at Table 7.3's points, on it."""
+    factory): also the stability margins at Table 7.3's points, on it, of ``margins_of`` (default every
+    thesis law; harness.assess.margins.margins_table)."""
     from harness.assess.claims import thesis_claims
     from harness.flight_points import THESIS_POINTS, point_by_name
 
@@ -300,8 +301,8 @@ def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: in
         from harness.assess.margins import margins_table
 
         if progress is not None:
-            progress(series + 1, total, "stability margins of every law at the four points (on every core)")
-        margins = margins_table(margins_backend, [point_by_name(name) for name in THESIS_POINTS])
+            progress(series + 1, total, "stability margins at the four points (on every core)")
+        margins = margins_table(margins_backend, [point_by_name(name) for name in THESIS_POINTS], margins_of)
     if progress is not None:
         progress(total - 1, total, "drawing the figures and writing the report")
     files = write_report(out, backend_name, names, graded, runs, claims, disagreement, margins=margins)

@@ -27,14 +27,16 @@ def cmd_assess(args) -> int:
     jsbsim = backend_factory("jsbsim", dt_s=args.dt_s)
 
     show_progress = None if args.quiet else progress_bar()
-    # with the full assessment only, on the native plant on either backend (their ~3,000 trial runs would take
-    # JSBSim minutes)
-    margins = None if args.no_margins or args.campaign or args.controller else (lambda: native(False, 0))
+    # every thesis law's with the full assessment, an outside controller's with its own; none for chosen
+    # campaigns; on the native plant on either backend (their ~3,000 trial runs would take JSBSim minutes)
+    margins = None if args.no_margins or args.campaign else (lambda: native(False, 0))
+    margins_of = args.controller or None
     if args.backend == "native":
-        report = assess(names, native, "native", Path(args.out), args.seed, show_progress, margins_backend=margins)
+        report = assess(names, native, "native", Path(args.out), args.seed, show_progress, margins_backend=margins,
+                        margins_of=margins_of)
     else:
         report = assess(names, jsbsim, "jsbsim", Path(args.out), args.seed, show_progress, native_backend=native,
-                        margins_backend=margins)
+                        margins_backend=margins, margins_of=margins_of)
     print(markdown_table(report["summary"]))
     claims = report["claims"]
     print(f"\n{len(claims)} thesis claims compared, {int((claims['reason'] != '').sum())} differ "
@@ -60,7 +62,8 @@ def add_parsers(sub) -> None:
                         help=f"the native plant's equations (default {DEFAULT_EQUATIONS}; thesis: (6.21)-(6.22) as "
                              "printed); with --backend jsbsim, those of the native comparison")
     assess.add_argument("--no-margins", action="store_true",
-                        help="leave out the stability margins of every thesis law at the four points (about 17 s; "
-                             "computed with the full assessment only, not with --campaign or --controller)")
+                        help="leave out the stability margins at the four points: every thesis law's with the full "
+                             "assessment (about 17 s), an outside controller's with --controller (about 10 s); "
+                             "none with --campaign")
     assess.add_argument("--quiet", action="store_true", help="no progress bar")
     assess.set_defaults(func=cmd_assess)
