@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from harness.cli.common import add_point_options, resolve_point
+from harness.cli.common import add_point_options, check_backend_name, resolve_point
 from harness.errors import HarnessError
 from harness.outputs import json_safe
 from harness.units import G0_FPS2
@@ -18,8 +18,7 @@ def cmd_trim(args) -> int:
     from harness.flight_points import reference_condition
     from harness.plant.aircraft_data import default_schedule
 
-    if args.backend not in ("native", "jsbsim"):
-        raise HarnessError(f"Backend '{args.backend}' is not available; accepted: native, jsbsim.")
+    check_backend_name(args.backend)
     point = resolve_point(args)
     ref = reference_condition(point)
     if args.backend == "jsbsim":

@@ -53,6 +53,14 @@ def make_backend(args):
                                 aircraft_root_dir=args.aircraft_root)
 
 
+def check_backend_name(name: str) -> None:
+    """Refuse a --backend that names no backend, for commands that build none themselves (trim, linear)."""
+    from harness.backend import BACKEND_NAMES
+
+    if name not in BACKEND_NAMES:
+        raise HarnessError(f"Backend '{name}' is not available; accepted: {', '.join(BACKEND_NAMES)}.")
+
+
 def check_seed(seed: int) -> None:
     if not 0 <= seed < 2**32:
         raise HarnessError(f"--seed {seed} is not accepted; give a whole number from 0 to {2**32 - 1}.")

@@ -9,7 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.cli.common import add_point_options, check_seed, make_backend, parse_assignments, resolve_point
+from harness.cli.common import (
+    add_point_options, check_backend_name, check_seed, make_backend, parse_assignments, resolve_point,
+)
 from harness.outputs import json_safe
 from harness.errors import HarnessError
 
@@ -84,8 +86,7 @@ def cmd_linear(args) -> int:
     from harness.linear import export_models, lateral_modes, linearise, longitudinal_modes
     from harness.plant.equations import DEFAULT_EQUATIONS
 
-    if args.backend not in ("native", "jsbsim"):
-        raise HarnessError(f"Backend '{args.backend}' is not available; accepted: native, jsbsim.")
+    check_backend_name(args.backend)
     if args.backend == "jsbsim" and args.equations is not None:
         raise HarnessError("--equations applies to the native backend; JSBSim computes the full equations.")
     if args.backend == "native" and args.aircraft_root is not None:
