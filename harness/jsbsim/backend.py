@@ -165,13 +165,13 @@ class JSBSimBackend(BackendBase):
         managers = [fdm.get_property_manager() for fdm in self._fdms]
         # per case, what a step calls, bound once: run, the three command writes and the reads (property nodes'
         # bound methods, which keep their nodes)
-        self._getters = [[pm.get_node(name).get_double_value for name in READ_EVERY_STEP] for pm in managers]
-        self._calls = [(fdm.run, *(pm.get_node(name).set_double_value for name in COMMAND_PROPERTIES), getters)
-                       for fdm, pm, getters in zip(self._fdms, managers, self._getters)]
+        getters = [[pm.get_node(name).get_double_value for name in READ_EVERY_STEP] for pm in managers]
+        self._calls = [(fdm.run, *(pm.get_node(name).set_double_value for name in COMMAND_PROPERTIES), case_getters)
+                       for fdm, pm, case_getters in zip(self._fdms, managers, getters)]
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
         self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
         self._steps = 0
-        first = [[get() for get in getters] for getters in self._getters]
+        first = [[get() for get in case_getters] for case_getters in getters]
         # per case, the properties read at the last three frames (k - 2, k - 1, k); at run_ic JSBSim starts
         # its derivative history with the current values, which the first frame repeated stands for
         self._frames = [(values, values, values) for values in first]
