@@ -194,27 +194,27 @@ def search_margins(searches: list[Search], make_backend: Callable[[], Backend]) 
                 for _ in searches]
     nominal: list[str | None] = [None] * len(searches)  # why the unaltered loop fails the test
     for round_number in range(ROUNDS):
-        jobs, owners = [], []  # (search, gains, delays); (search index, margin name)
+        jobs, owners = [], []  # (search, gains, delays); (search index, its bracket, the values tried: None nominal)
         for i, (search, margins) in enumerate(zip(searches, brackets)):
             if nominal[i] is not None:
                 continue
             if round_number == 0:
                 jobs.append((search, np.ones(1), np.zeros(1)))
-                owners.append((i, None))
+                owners.append((i, None, None))
             for name, bracket in margins.items():
                 values = bracket.trials()
                 if len(values):
                     delay = name == "delay"
                     jobs.append((search, np.ones(len(values)) if delay else values,
                                  values if delay else np.zeros(len(values))))
-                    owners.append((i, name))
+                    owners.append((i, bracket, values))
         if not jobs:
             break
-        for (i, name), job, reasons in zip(owners, jobs, _trial_verdicts(jobs, make_backend)):
-            if name is None:
+        for (i, bracket, values), reasons in zip(owners, _trial_verdicts(jobs, make_backend)):
+            if bracket is None:
                 nominal[i] = reasons[0]
             else:
-                brackets[i][name].update(job[2] if name == "delay" else job[1], reasons)
+                bracket.update(values, reasons)
     answers: list[dict | str] = []
     for margins, reason in zip(brackets, nominal):
         if reason is not None:
@@ -321,25 +321,27 @@ def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint]
     searches = {name: [Search(series_name(name, ()), lambda name=name: make_controller(name), point,
                               channel_of.get(getattr(resolve_controller(name), "scenario", "q-step"), "elevator"))
                        for point in points] for name in controllers}
+
     def notes(answers) -> list:  # figures, or why there are none
         return [a if isinstance(a, dict) else f"unaltered, {a}" for a in answers]
 
-    builtin = [search for name in controllers if name not in outside for search in searches[name]]
-    found = dict(zip((id(search) for search in builtin), notes(search_margins(builtin, make_backend))))
-    for name in outside:
-        outcome = run_contained(search_margins, (searches[name], make_backend), OUTSIDE_TIME_LIMIT_S, daemon=False)
-        answers = notes(outcome.value) if outcome.failure is None else [f"its search failed: {outcome.failure}"] * len(
-            points)
-        found.update(zip((id(search) for search in searches[name]), answers))
+    builtin = iter(notes(search_margins([s for name in controllers if name not in outside for s in searches[name]],
+                                        make_backend)))
     rows = []
-    for search in (search for name in controllers for search in searches[name]):
-        answer = found[id(search)]
-        figures = answer if isinstance(answer, dict) else {"gain_margin_db": {}}
-        rows.append({"controller": search.law, "channel": search.channel, "point": search.point.label,
-                     "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
-                     "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
-                     "delay_margin_s": figures.get("delay_margin_s"),
-                     "note": "" if isinstance(answer, dict) else answer})
+    for name in controllers:
+        if name in outside:
+            outcome = run_contained(search_margins, (searches[name], make_backend), OUTSIDE_TIME_LIMIT_S, daemon=False)
+            answers = (notes(outcome.value) if outcome.failure is None
+                       else [f"its search failed: {outcome.failure}"] * len(points))
+        else:
+            answers = [next(builtin) for _ in searches[name]]
+        for search, answer in zip(searches[name], answers):
+            figures = answer if isinstance(answer, dict) else {"gain_margin_db": {}}
+            rows.append({"controller": search.law, "channel": search.channel, "point": search.point.label,
+                         "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
+                         "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
+                         "delay_margin_s": figures.get("delay_margin_s"),
+                         "note": "" if isinstance(answer, dict) else answer})
     return pd.DataFrame(rows)
 
 
@@ -367,12 +369,13 @@ MARGINS_TEXT = ("Nonlinear stability margins of each law in the table (its defau
                 "for a lateral one on its p-step), on the native plant: GM the gain factors below and above 1 (dB), "
                 "DM the pure delay (s), at which the run still passes the stability test: it ends without divergence, "
                 f"its response stays within {BOUND_FACTOR:g} demand amplitudes over the last 10 s of a "
-                f"{TRIAL_DURATION_S:g} s run (the step held from 1 s), "
-                "and its oscillation about a quadratic trend over the last 5 s is no larger than over the 5 s before, "
-                "plus "
-                f"{GROWTH_TOLERANCE:g} of the demand. Searched out to gain factors of 1/{GAIN_LIMIT:g} and "
+                f"{TRIAL_DURATION_S:g} s run (the step held from 1 s), and its oscillation about a quadratic trend "
+                f"over the last 5 s is no larger than over the 5 s before, plus {GROWTH_TOLERANCE:g} of the demand. "
+                f"Searched out to gain factors of 1/{GAIN_LIMIT:g} and "
                 f"{GAIN_LIMIT:g} and {DELAY_LIMIT_S:g} s ('<', '>': stable over the whole range), to "
-                "0.32 dB and 0.024 s (harness/assess/margins.py); margins.csv holds the figures and each failure's "
+                f"{20 * math.log10(GAIN_LIMIT) / (ROUND_TRIALS + 1) ** ROUNDS:.2g} dB and "
+                f"{DELAY_LIMIT_S / (ROUND_TRIALS + 1) ** ROUNDS:.2g} s (harness/assess/margins.py); "
+                "margins.csv holds the figures and each failure's "
                 "reason. These are margins of the manoeuvre, not only of the small-signal loop: held 29 s, the step "
                 "takes the aircraft far from trim (about +30 deg of pitch on the q-step; on the p-step the "
                 "aileron-only lateral laws build sideslip until the aileron saturates), so a law near the end of its "
