@@ -16,13 +16,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from output import print_figures  # noqa: E402  benchmarks/output.py
 
 
 def phases() -> dict[str, float]:
@@ -65,11 +65,7 @@ def main() -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     figures = phases()
-    if args.json:
-        print(json.dumps(figures, indent=2))
-    else:
-        for key, value in figures.items():
-            print(f"{key:<12} {value:,.3g}")
+    print_figures(figures, args.json)
     return 0
 
 

@@ -31,7 +31,6 @@ Each figure is the best of three repetitions of at least --seconds of work.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import subprocess
 import sys
@@ -49,6 +48,7 @@ from harness.jsbsim.backend import JSBSimBackend  # noqa: E402
 from harness.plant.native import NativeBackend  # noqa: E402
 from harness.runner import simulate  # noqa: E402
 from harness.scenarios import scenario_by_name  # noqa: E402
+from output import print_figures  # noqa: E402  benchmarks/output.py
 
 
 def _best_of_three(work, seconds: float) -> float:
@@ -175,11 +175,7 @@ def main() -> int:
         from sweep import sweep_figures
 
         figures.update(sweep_figures())
-    if args.json:
-        print(json.dumps(figures, indent=2))
-    else:
-        for key, value in figures.items():
-            print(f"{key:<36} {value:,.4g}" if isinstance(value, float) else f"{key:<36} {value}")
+    print_figures(figures, args.json)
     return 0
 
 

@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import resource
 import sys
 import tempfile
@@ -25,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from harness.sweep.run import run_sweep, run_unit, work_units  # noqa: E402
 from harness.sweep.spec import parse_spec  # noqa: E402
+from output import print_figures  # noqa: E402  benchmarks/output.py
 
 
 def _spec(cases_mach, samples, duration_s, batch_size, backend="native"):
@@ -75,11 +75,7 @@ def main() -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     figures = sweep_figures()
-    if args.json:
-        print(json.dumps(figures, indent=2))
-    else:
-        for key, value in figures.items():
-            print(f"{key:<42} {value:,.4g}")
+    print_figures(figures, args.json)
     return 0
 
 
