@@ -141,16 +141,18 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
     default design seeds the population when it lies within the bounds."""
     from scipy.optimize import differential_evolution
 
+    names = list(bounds)
+    workers = (len(client.scheduler_info()["workers"]) or 1) if client is not None else 1  # asked once
+
     def costs_of(x: np.ndarray) -> np.ndarray:
         if client is None:
             return design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples,
                                 per_case)
-        chunks = [c for c in np.array_split(x, len(client.scheduler_info()["workers"]) or 1, axis=1) if c.shape[1]]
+        chunks = [c for c in np.array_split(x, workers, axis=1) if c.shape[1]]
         futures = [client.submit(design_costs, make_controller, make_backend, chunk, names, fixed, points,
                                  scenario_name, samples, per_case, 1, pure=False) for chunk in chunks]
         return np.concatenate(client.gather(futures))
 
-    names = list(bounds)
     population = max(5, min(20, budget // 10 // len(names)))  # designs per generation: popsize x parameters
     generations = max(1, budget // (population * len(names)) - 1)
     history: list[dict] = []
