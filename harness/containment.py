@@ -15,11 +15,15 @@ import ctypes
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 
 _PR_SET_PDEATHSIG = 1
+# noted, not acted on, while the parent forks: a handler's exception raised during the fork's own handlers
+# (logging's at-fork lock release, for one) is printed and dropped by Python, and a Ctrl-C with it
+_NOTED_DURING_FORK = (signal.SIGINT, signal.SIGTERM)
 CONTAINED = False  # True inside a child: the runner then also contains KeyboardInterrupt from a controller
 
 
@@ -79,7 +83,7 @@ class Child:
         context = multiprocessing.get_context("fork")
         self._receive, send = context.Pipe(duplex=False)
         self.process = context.Process(target=_child_main, args=(send, os.getpid(), function, args), daemon=daemon)
-        self.process.start()
+        _start_noting_signals(self.process)
         send.close()
         self.deadline = None if time_limit_s is None else time.monotonic() + time_limit_s
         self.outcome: Outcome | None = None
@@ -117,6 +121,29 @@ class Child:
             self.process.kill()
         self.process.join()
         self._receive.close()
+
+
+def _start_noting_signals(process) -> None:
+    """``process.start()`` with SIGINT and SIGTERM noted meanwhile, then raised again once the fork is done, to
+    the handlers they were meant for (the first one noted; in the main thread, where handlers run)."""
+    if threading.current_thread() is not threading.main_thread() or None in map(signal.getsignal, _NOTED_DURING_FORK):
+        process.start()  # handlers are set in the main thread only, and one set outside Python cannot be put back
+        return
+    noted: list[int] = []
+    previous = {signum: signal.signal(signum, lambda signum, frame: noted.append(signum))
+                for signum in _NOTED_DURING_FORK}
+    try:
+        process.start()
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if noted:
+        try:
+            signal.raise_signal(noted[0])
+        except BaseException:  # the Ctrl-C takes the new child with it
+            process.kill()
+            process.join()
+            raise
 
 
 def wait_any(children: list[Child], timeout_s: float = 1.0) -> None:

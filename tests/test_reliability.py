@@ -293,6 +293,32 @@ def test_a_time_limit_that_is_not_a_positive_finite_number_is_refused(tmp_path, 
     assert "--time-limit-s" in message and "above 0" in message
 
 
+def test_a_ctrl_c_during_a_fork_is_not_lost(monkeypatch):
+    """Python prints and drops an exception raised in the fork's own handlers (logging's at-fork lock release):
+    a Ctrl-C arriving there used to vanish and a sweep ran on to its end (seen in CI). Simulated: SIGINT arrives
+    inside start(), whose exceptions are dropped as an at-fork handler's are; the Ctrl-C must still come out
+    of Child(), and the child it forked go with it."""
+    import multiprocessing
+
+    from harness.containment import Child
+
+    process_class = type(multiprocessing.get_context("fork").Process())
+    start = process_class.start
+
+    def start_then_signalled(self):
+        start(self)
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+        except KeyboardInterrupt:
+            pass  # dropped, as Python drops an at-fork handler's exception
+
+    monkeypatch.setattr(process_class, "start", start_then_signalled)
+    with pytest.raises(KeyboardInterrupt):
+        Child(time.sleep, (30,))
+    assert not multiprocessing.active_children()
+
+
 # -- 4. bad input: one sentence, exit 2, before any work -----------------------------------------------
 
 @pytest.mark.parametrize(("edit", "message"), [
