@@ -24,7 +24,14 @@
   assess_vs_jsbsim_frames_ratio and assess_no_margins_vs_jsbsim_frames_ratio: each assessment over that
   (--no-assess leaves these out; --assess is kept for old scripts and changes nothing);
 - cli_startup_ratio: the wall time of ``b747-harness points`` over ``python -c "import numpy"``, each
-  the best of five fresh processes.
+  the best of five fresh processes;
+- native_single_vs_jsbsim_bare_ratio: one native case's bare step loop (steps per second) over bare
+  fdm.run() on our b747.xml (frames per second): the reference plant against the engine it is checked against;
+- tune_s and tune_vs_jsbsim_frames_ratio: ``tune --controller do-smc-p --param kp=0.2:4 --budget 200 --seed 1``
+  once, and over jsbsim_600k_frames_s (left out with --no-assess);
+- compile_first_run_s: ``b747-harness run`` in a fresh process with an empty kernel cache (NUMBA_CACHE_DIR a
+  new folder): what the first run after an install costs; cached_run_s: the same run again, the kernels read
+  from that cache.
 Each figure is the best of three repetitions of at least --seconds of work.
 """
 
@@ -101,6 +108,22 @@ def _best_process_s(command: list[str], repetitions: int = 5) -> float:
     return best
 
 
+def compile_figures() -> dict[str, float]:
+    """The first ``run`` with an empty kernel cache, and the same run again with the cache it left."""
+    import os
+    import tempfile
+
+    figures = {}
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+        environment = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for key in ("compile_first_run_s", "cached_run_s"):
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "harness", "run", "--out", out], check=True, env=environment,
+                           stdout=subprocess.DEVNULL)
+            figures[key] = time.perf_counter() - start
+    return figures
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -150,6 +173,7 @@ def main() -> int:
         "native_vs_jsbsim_ratio": (single_steps / single_s) / (jsbsim_steps / jsbsim_s),
         "closed_loop_batch_aircraft_steps_per_s": loop_cases * round(loop_duration_s / 0.01) / closed_loop_s,
         "cli_startup_ratio": points_s / numpy_s,
+        "native_single_vs_jsbsim_bare_ratio": (single_steps / single_s) / (jsbsim_steps / bare_s),
         "dt_s": 0.01,
         "python": platform.python_version(),
         "numpy": np.__version__,
@@ -170,11 +194,18 @@ def main() -> int:
         figures["assess_vs_jsbsim_frames_ratio"] = figures["assess_native_s"] / figures["jsbsim_600k_frames_s"]
         figures["assess_no_margins_vs_jsbsim_frames_ratio"] = (figures["assess_no_margins_s"]
                                                                / figures["jsbsim_600k_frames_s"])
+        with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
+            start = time.perf_counter()
+            cli_main(["tune", "--controller", "do-smc-p", "--param", "kp=0.2:4", "--budget", "200", "--seed", "1",
+                      "--out", out])
+            figures["tune_s"] = time.perf_counter() - start
+        figures["tune_vs_jsbsim_frames_ratio"] = figures["tune_s"] / figures["jsbsim_600k_frames_s"]
     if args.sweep:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from sweep import sweep_figures
 
         figures.update(sweep_figures())
+    figures.update(compile_figures())
     print_figures(figures, args.json)
     return 0
 

@@ -74,9 +74,10 @@ _NATIVE_ONLY = {
     "actuators": "the JSBSim aircraft file holds the thesis's actuators",
     "schedule": "the JSBSim aircraft file holds the tables of aircraft/b747",
     "derivative_scales": "the JSBSim aircraft file holds the nominal derivatives",
+    "substeps": "JSBSim integrates once a frame",
 }
 _NATIVE_DEFAULTS = {"equations": "full", "rudder_variant": "thesis", "actuators": "thesis", "schedule": None,
-                    "derivative_scales": None}
+                    "derivative_scales": None, "substeps": 1}
 _JSBSIM_ONLY = {"aircraft_root_dir": "the native plant reads aircraft/b747 itself"}
 _OPTION_NAMES = {"aircraft_root_dir": "--aircraft-root"}  # as the command line spells them
 
@@ -98,7 +99,8 @@ def make_backend(name: str = "native", *, dt_s: float | None = None, turbulence:
                  case_seeds=None, **options) -> Backend:
     """The backend ``name`` with its options: ``dt_s``; ``turbulence`` (None or "moderate", seeded by ``seed``,
     or per case by ``case_seeds`` on the native plant); native only: equations, rudder_variant, actuators,
-    schedule, derivative_scales; JSBSim only: aircraft_root_dir. None for an option means its default."""
+    schedule, derivative_scales, substeps (RK4 steps per step); JSBSim only: aircraft_root_dir. None for an option
+    means its default."""
     cls = backend_class(name)
     if turbulence not in (None, *TURBULENCE):
         raise HarnessError(f"Turbulence '{turbulence}' is not available; accepted: {', '.join(TURBULENCE)}.")

@@ -80,7 +80,7 @@ def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> P
     t = native.data["time_s"].to_numpy()
     for ax, name in zip(axes.flat, signals):
         x_native, x_jsbsim = aligned(native.data[name].to_numpy(), jsbsim.data[name].to_numpy(),
-                                     name not in SURFACE_SIGNALS)
+                                     name not in SURFACE_SIGNALS, name in SURFACE_SIGNALS)
         times = t[: len(x_native)]
         label, unit, scale = readable_unit(name)
         ax.plot(times, x_native * scale, label="native")

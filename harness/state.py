@@ -35,8 +35,9 @@ class State:
     reference (trim) condition, the u, w and theta of the thesis's equations. Surface fields are
     perturbations from the trim deflection. ``*_gust_fps`` are the turbulence's body-axis gust
     velocities (zero without turbulence; the velocities relative to the air are u_fps - u_gust_fps ...).
-    ``wdot_fps2`` and ``nz_g`` come from the start of the
-    step that led to this state (as JSBSim's ``accelerations/wdot-ft_sec2``). Treat a State as
+    ``wdot_fps2`` and ``nz_g`` are the native plant's at this
+    state (its surfaces being actuator states, they depend on no command yet to come); JSBSim's are those of
+    the frame that leads to it (``accelerations/wdot-ft_sec2``). Treat a State as
     read-only: backends make a new one every step.
     """
 

@@ -1,46 +1,58 @@
+"""The native plant's actuators: the thesis's continuous transfer functions with their limits, integrated with
+the airframe (harness.plant.actuators, harness.plant.kernels), against closed-form references."""
+
 import numpy as np
 import pytest
 from scipy import signal
 
-from harness.plant.actuators import Actuator, ActuatorBank, Surfaces, TustinFilter, actuator_specs, max_step_s
 from harness.errors import HarnessError
+from harness.flight_points import point_by_name
+from harness.plant.actuators import FOLLOWER_GAIN_RAD_S, actuator_specs, max_step_s
+from harness.plant.aircraft_data import read_rudder_limit_schedule
+from harness.plant.native import NativeBackend
+from harness.state import Surfaces
 from harness.units import RAD_PER_DEG
 
-DT = 0.01
+SURFACE_INDEX = {"elevator": 0, "aileron": 1, "rudder": 2}
 
 
-def _step_response(spec, amplitude_rad, n_steps, dt=DT, limit_rad=None):
-    actuator = Actuator(spec, dt, 1)
-    limit = np.array([spec.position_limit_rad if limit_rad is None else limit_rad])
-    return np.array([actuator.step(np.array([amplitude_rad]), limit)[0] for _ in range(n_steps)])
+def _surface_history(surface, commands_rad, dt=0.01, point="cruise", field=None):
+    """The surface's deflection at each sample while the plant is commanded ``commands_rad`` (one per step)."""
+    backend = NativeBackend(dt_s=dt)
+    state = backend.reset([point_by_name(point)])
+    column = f"{surface}_rad" if field is None else field
+    history = [getattr(state, column)[0]]
+    for command in commands_rad:
+        demanded = [np.zeros(1), np.zeros(1), np.zeros(1)]
+        demanded[SURFACE_INDEX[surface]] = np.array([command])
+        state = backend.step(Surfaces(*demanded))
+        history.append(getattr(state, column)[0])
+    return np.array(history)
 
 
 @pytest.mark.parametrize("surface", ["elevator", "aileron", "rudder"])
-def test_small_step_is_the_bilinear_discretisation_of_the_thesis_transfer_function(surface):
-    spec = actuator_specs()[surface]
-    amplitude = 0.1 * RAD_PER_DEG  # far below the rate limit
-    ours = _step_response(spec, amplitude, 200, limit_rad=0.5)
-    num_d, den_d, _ = signal.cont2discrete((spec.numerator, spec.denominator), DT, method="bilinear")
-    _, expected = signal.dlsim((num_d.ravel(), den_d, DT), np.full(200, amplitude))
-    assert np.allclose(ours, expected.ravel(), rtol=0, atol=1e-12 * amplitude + 1e-16)
-
-
-@pytest.mark.parametrize("surface", ["elevator", "aileron", "rudder"])
-def test_small_step_converges_to_the_continuous_response(surface):
+def test_small_step_is_the_continuous_transfer_function(surface):
+    """Far from its limits a surface follows its thesis transfer function (7.1)-(7.3) as the continuous system
+    does: the samples are scipy's step response to within RK4's error, of order (omega dt)^4 of the amplitude
+    for its fastest pole omega."""
     spec = actuator_specs()[surface]
     amplitude = 0.1 * RAD_PER_DEG
+    n = 100
+    ours = _surface_history(surface, np.full(n, amplitude)) / amplitude
+    _, continuous = signal.step((spec.numerator, spec.denominator), T=np.arange(n + 1) * 0.01)
+    assert np.max(np.abs(ours - continuous)) < (spec.fastest_pole_rad_s * 0.01) ** 4 / 100
+    assert ours[-1] == pytest.approx(1.0, abs=1e-3)  # unity DC gain
+
+
+def test_small_step_converges_with_the_fourth_power_of_the_step():
+    spec = actuator_specs()["elevator"]
     errors = []
-    for dt in (0.005, 0.0025):
-        n = int(round(1.0 / dt))
-        ours = _step_response(spec, amplitude, n, dt=dt, limit_rad=0.5) / amplitude
-        _, continuous = signal.step((spec.numerator, spec.denominator), T=np.arange(n) * dt)
+    for dt in (0.01, 0.005):
+        n = int(round(0.5 / dt))
+        ours = _surface_history("elevator", np.full(n, 1e-3), dt=dt) / 1e-3
+        _, continuous = signal.step((spec.numerator, spec.denominator), T=np.arange(n + 1) * dt)
         errors.append(np.max(np.abs(ours - continuous)))
-        assert ours[-1] == pytest.approx(1.0, abs=2e-3)  # unity DC gain
-    # Tustin sampled at the step acts like the continuous response shifted by half a step: the
-    # error falls about in proportion to the step (x1.7 for the rudder, whose numerator reaches
-    # the output at once)
-    assert errors[1] < 0.015
-    assert errors[0] / errors[1] > 1.6
+    assert errors[0] / errors[1] == pytest.approx(16.0, rel=0.15)
 
 
 def test_thesis_actuator_data():
@@ -59,65 +71,65 @@ def test_thesis_actuator_data():
 
 
 def test_rate_limit_is_60_deg_per_s():
+    response = _surface_history("elevator", np.full(100, 20 * RAD_PER_DEG))
+    rates = np.diff(response) / 0.01
+    limit = 60 * RAD_PER_DEG
+    assert np.max(rates) <= limit * (1 + 1e-12)
+    # once the transfer function's output outruns the limit the surface moves at the limit until it nears
+    # the command (20 deg at 60 deg/s: a third of a second)
+    assert np.allclose(rates[5:25], limit, rtol=1e-12)
+    assert response[-1] == pytest.approx(20 * RAD_PER_DEG, rel=1e-6)
+
+
+def test_the_rate_limited_surface_rejoins_its_transfer_function_at_the_follower_gain():
+    """After the limit lets go the gap to the unlimited response closes as exp(-K t) at least."""
     spec = actuator_specs()["elevator"]
-    response = _step_response(spec, 20 * RAD_PER_DEG, 100)
-    rates = np.diff(response) / DT
-    assert np.max(rates) == pytest.approx(60 * RAD_PER_DEG, rel=1e-9)
-    # after the first sample the surface moves at the limit until it nears the command
-    assert np.allclose(rates[1:20], 60 * RAD_PER_DEG, rtol=1e-9)
+    n, dt = 200, 0.01
+    command = 20 * RAD_PER_DEG
+    limited = _surface_history("elevator", np.full(n, command))
+    _, linear = signal.step((spec.numerator, spec.denominator), T=np.arange(n + 1) * dt)
+    gap = np.abs(limited - command * linear)
+    assert gap[-1] < 1e-6 * command
+    assert FOLLOWER_GAIN_RAD_S * dt <= 1.0
 
 
 def test_command_and_position_are_clipped():
-    spec = actuator_specs()["elevator"]
-    response = _step_response(spec, 50 * RAD_PER_DEG, 300)
+    response = _surface_history("elevator", np.full(300, 50 * RAD_PER_DEG))
     assert np.max(response) == pytest.approx(35 * RAD_PER_DEG, rel=1e-12)
-    # the command is clipped before the filter: the filter settles at the limit, so a reversal
-    # starts moving back at once (no wind-up dead time)
-    actuator = Actuator(spec, DT, 1)
-    limit = np.array([spec.position_limit_rad])
-    for _ in range(300):
-        actuator.step(np.array([50 * RAD_PER_DEG]), limit)
-    first = actuator.step(np.array([-50 * RAD_PER_DEG]), limit)[0]
-    second = actuator.step(np.array([-50 * RAD_PER_DEG]), limit)[0]
-    assert second < first < 35 * RAD_PER_DEG
+    # the command is clipped before the filter: the filter settles at the limit, so a reversal starts
+    # moving back at once (no wind-up dead time)
+    reversal = _surface_history("elevator", np.r_[np.full(300, 50 * RAD_PER_DEG), np.full(3, -50 * RAD_PER_DEG)])
+    assert reversal[-1] < reversal[-2] < reversal[-3] < 35 * RAD_PER_DEG
 
 
 def test_rudder_limit_is_scheduled_on_calibrated_airspeed():
-    bank = ActuatorBank(DT, 3)
-    vc = np.array([100.0, 255.0, 400.0])
-    limits = bank.limits(vc)
-    schedule = bank.rudder_limit
-    assert np.allclose(limits.rudder_rad, np.interp(vc, schedule.vc_kts, schedule.limit_rad))
-    big = np.full(3, 40 * RAD_PER_DEG)
-    zeros = np.zeros(3)
-    for _ in range(300):
-        positions = bank.step(Surfaces(zeros, zeros, big), vc)
-    assert np.allclose(positions.rudder_rad, limits.rudder_rad, rtol=1e-9)
+    vc_kts, limit_rad = read_rudder_limit_schedule()
+    for point in ("approach", "cruise"):
+        backend = NativeBackend()
+        state = backend.reset([point_by_name(point)])
+        for _ in range(300):
+            state = backend.step(Surfaces(np.zeros(1), np.zeros(1), np.full(1, 40 * RAD_PER_DEG)))
+        expected = np.interp(state.vc_kts, vc_kts, limit_rad)
+        assert state.rudder_limit_rad == pytest.approx(expected, rel=1e-12)
+        # the clipped command follows the limit as the airspeed moves, the surface follows through its filter
+        assert state.rudder_rad <= state.rudder_limit_rad
+        assert state.rudder_rad == pytest.approx(expected, rel=5e-3)
 
 
-def test_filter_reset_starts_at_its_input():
-    spec = actuator_specs()["rudder"]
-    f = TustinFilter(spec.numerator, spec.denominator, DT, 2)
-    f.reset(np.array([0.1, -0.2]))
-    for _ in range(5):
-        y = f.step(np.array([0.1, -0.2]))
-    assert np.allclose(y, [0.1, -0.2], atol=1e-14)
-
-
-def test_batch_cases_are_independent():
-    bank = ActuatorBank(DT, 2)
-    single = ActuatorBank(DT, 1)
-    vc = np.array([255.0, 255.0])
-    cmd = Surfaces(np.array([0.02, -0.3]), np.array([0.01, 0.5]), np.array([-0.05, 0.2]))
+def test_actuators_of_a_batch_are_independent():
+    commands = Surfaces(np.array([0.02, -0.3]), np.array([0.01, 0.5]), np.array([-0.05, 0.2]))
+    points = [point_by_name("climb"), point_by_name("cruise")]
+    both, single = NativeBackend(), NativeBackend()
+    both.reset(points)
+    single.reset(points[1:])
     for _ in range(50):
-        both = bank.step(cmd, vc)
-        one = single.step(Surfaces(*(c[1:] for c in cmd)), vc[1:])
-    for a, b in zip(both, one):
-        assert a[1] == pytest.approx(b[0], rel=1e-13, abs=1e-16)
+        a = both.step(commands)
+        b = single.step(Surfaces(*(c[1:] for c in commands)))
+    assert np.array_equal(a.values[:, 1], b.values[:, 0])
 
 
 def test_max_step_resolves_the_fastest_pole():
     specs = actuator_specs()
     fastest = max(np.max(np.abs(np.roots(s.denominator))) for s in specs.values())
-    assert max_step_s(specs) == pytest.approx(1 / fastest)
+    assert max_step_s(specs) == pytest.approx(1 / max(fastest, FOLLOWER_GAIN_RAD_S))
     assert 0.019 < max_step_s(specs) < 0.02  # the rudder's 51.3 rad/s pair

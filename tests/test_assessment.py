@@ -132,7 +132,9 @@ def test_the_full_assessment_keeps_its_definitions(tmp_path):
                               point_by_name("cruise"), "elevator")
     assert cruise["gain_margin_upper_db"] == pytest.approx(alone["gain_margin_db"]["upper"])
     assert cruise["delay_margin_s"] == pytest.approx(alone["delay_margin_s"])
-    assert (margins.loc[margins["controller"] == "pi-placement", "note"] != "").all()  # it diverges unaltered
+    # it diverges unaltered away from cruise (harness/controllers: designed at FC8)
+    pi_placement = margins[margins["controller"] == "pi-placement"].set_index("point")["note"]
+    assert (pi_placement.drop("cruise") != "").all() and pi_placement["cruise"] == ""
     assert "## Stability margins" in (tmp_path / "report.md").read_text()
 
 

@@ -279,7 +279,7 @@ def test_mach_estimate_converges_inside_its_region_faster_with_larger_gain():
 # -- every controller, and bad input ------------------------------------------------------------------
 
 LATERAL = {name for name in BUILTIN_CONTROLLERS if name.startswith("ndi-lateral")}
-DIVERGE_AT_THE_FOUR_POINTS = {"pi-placement"}
+DIVERGE_AWAY_FROM_CRUISE = {"pi-placement"}
 
 
 @pytest.mark.slow
@@ -293,10 +293,14 @@ def test_every_controller_runs_at_the_four_points(name, thesis_points):
             # where the plant leaves its design point, and every stop says why
             assert all(r.status == "ok" or "beyond the physical bound" in r.stop["reason"] for r in results)
             assert any(r.status == "diverged" for r in results)
-        elif name in DIVERGE_AT_THE_FOUR_POINTS:
-            # designed on FC8's reduced [w q] model, its integral gain (199.6) is too much for the
-            # plant with its actuators away from FC8: it diverges, with the reason stated
-            assert all(r.status == "diverged" and "beyond the physical bound" in r.stop["reason"] for r in results)
+        elif name in DIVERGE_AWAY_FROM_CRUISE:
+            # designed on FC8's reduced [w q] model, its integral gain (199.6) is too much for the plant with
+            # its actuators away from FC8: it diverges at climb, descent and approach, with the reason stated;
+            # at cruise it holds, overshooting some ninefold on the elevator's rate limit
+            away = [r for point, r in zip(thesis_points, results) if point.name != "cruise"]
+            assert all(r.status == "diverged" and "beyond the physical bound" in r.stop["reason"] for r in away)
+            cruise = results[[p.name for p in thesis_points].index("cruise")]
+            assert cruise.status == "ok" and cruise.metrics["overshoot_pct"] > 300
         else:
             assert [r.status for r in results] == ["ok"] * 4, [(r.status, r.stop) for r in results]
 

@@ -11,7 +11,7 @@ import pytest
 
 from controllers import make_controller
 from controllers.base import Controller
-from harness.plant.actuators import Actuator, Surfaces, actuator_specs
+from harness.plant.actuators import Surfaces, actuator_specs
 from harness.plant.aircraft_data import DERIVATIVES, aircraft_dir, aircraft_root, default_schedule
 from harness.jsbsim.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, compare_results, crosscheck
 from harness.errors import HarnessError
@@ -25,6 +25,7 @@ from harness.runner import simulate
 from harness.scenarios import scenario_by_name
 from harness.jsbsim.replay import check_script
 from harness.units import RAD_PER_DEG
+from jsbsim_fcs import DiscreteActuator  # tests/jsbsim_fcs.py
 
 pytestmark = pytest.mark.jsbsim
 REPO = Path(__file__).resolve().parents[1]
@@ -84,19 +85,19 @@ class _Steps(Controller):
 
 
 @pytest.mark.parametrize("amplitude_deg", [0.5, 20.0, 60.0])  # linear, rate-limited, position-limited
-def test_jsbsim_actuators_match_the_native_actuators(amplitude_deg):
+def test_jsbsim_actuators_are_the_bilinear_discretisation_with_limits(amplitude_deg):
     a = amplitude_deg * RAD_PER_DEG
     point = point_by_name("cruise")
     result = simulate(JSBSimBackend(), _Steps(a, -a, a), scenario_by_name("trim-hold"), [point], 3.0)[0]
     d = result.data
     specs = actuator_specs()
     for surface, sign in (("elevator", 1), ("aileron", -1), ("rudder", 1)):
-        actuator = Actuator(specs[surface], 0.01, 1)
+        actuator = DiscreteActuator(specs[surface], 0.01)
         limits = d["rudder_limit_rad"].to_numpy() if surface == "rudder" else np.full(len(d), specs[surface].position_limit_rad)
         expected = [0.0]
         for k in range(1, len(d)):
             command = sign * a if d["time_s"].iloc[k - 1] >= 0.5 else 0.0
-            expected.append(actuator.step(np.array([command]), np.array([limits[k]]))[0])
+            expected.append(actuator.step(command, limits[k]))
         assert np.allclose(d[f"{surface}_rad"], expected, rtol=1e-9, atol=1e-12), surface
     assert np.max(np.abs(d["elevator_rad"])) <= 35 * RAD_PER_DEG + 1e-12
 

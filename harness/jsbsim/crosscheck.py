@@ -45,10 +45,10 @@ TOLERANCES = {
     "r_rad_s": SignalTolerance(1.5, 1e-4),
     "phi_rad": SignalTolerance(1.0, 1e-4),
     "beta_rad": SignalTolerance(1.0, 1e-4),
-    # identical Tustin filters and limiters: only rounding differs
-    "elevator_rad": SignalTolerance(1e-3, 1e-6),
-    "aileron_rad": SignalTolerance(1e-3, 1e-6),
-    "rudder_rad": SignalTolerance(1e-3, 1e-6),
+    # JSBSim's Tustin filters against the continuous actuators, compared at mid-frame (aligned)
+    "elevator_rad": SignalTolerance(2.0, 1e-6),
+    "aileron_rad": SignalTolerance(2.0, 1e-6),
+    "rudder_rad": SignalTolerance(2.0, 1e-6),
 }
 SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
 # In a closed loop the controller feeds the integration differences back: rates and surfaces differ by up
@@ -67,8 +67,15 @@ DEFAULT_POINTS = tuple(THESIS_POINTS)
 DEFAULT_SCENARIOS = ("elevator-doublet", "aileron-doublet", "rudder-doublet")
 
 
-def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The two histories on common samples, as changes from their initial values."""
+def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool,
+            frame_mean: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The two histories on common samples, as changes from their initial values. ``frame_mean`` (a surface):
+    JSBSim's surface is the value its flight-control system holds over the frame, its Tustin filter's answer
+    to the command held over that frame, which is the continuous surface at mid-frame to second order in the
+    step; the native plant's surface moves continuously, so JSBSim's sample k is compared with the native
+    surface's mean over the frame that ends there, (native[k - 1] + native[k]) / 2."""
+    if frame_mean:
+        native, jsbsim = np.r_[native[:1], 0.5 * (native[:-1] + native[1:])], jsbsim
     if shift_jsbsim:
         jsbsim, native = jsbsim[1:], native[:-1]
     n = min(len(native), len(jsbsim))
@@ -82,7 +89,7 @@ def compare_signal(name: str, native: np.ndarray, jsbsim: np.ndarray, closed_loo
     states one frame later (a raw JSBSim log, as a script writes it; the backend's State is already aligned)."""
     tolerance = (CLOSED_LOOP_TOLERANCES if closed_loop else TOLERANCES)[name]
     x_native, x_jsbsim = aligned(np.asarray(native, float), np.asarray(jsbsim, float),
-                                 jsbsim_lags and name not in SURFACE_SIGNALS)
+                                 jsbsim_lags and name not in SURFACE_SIGNALS, name in SURFACE_SIGNALS)
     difference = x_jsbsim - x_native
     excursion = float(np.max(np.abs(x_native))) if len(x_native) else 0.0
     max_difference = float(np.max(np.abs(difference))) if len(difference) else float("inf")

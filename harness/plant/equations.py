@@ -1,4 +1,6 @@
-"""The thesis's coupled nonlinear equations of motion, (6.21) and (6.22), batch-first.
+"""The thesis's coupled nonlinear equations of motion, (6.21) and (6.22): what they are, the state's rows,
+the per-case reference. The equations are computed once, in compiled per-case code
+(harness.plant.kernels.airframe_rates); ``state_rates`` runs it over arrays of cases.
 
 State rows (each of shape (N,)): u, v, w perturbations of the body-axis velocity from the reference
 (U = U0 + u, V = v, W = W0 + w, ft/s); p, q, r body rates (rad/s); phi, theta, psi Euler angles
@@ -32,8 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harness.plant.aircraft_data import TABLE_QUANTITIES
-
 EQUATION_VARIANTS = ("thesis", "full")
 # the default everywhere: it reproduces CR-2144's printed modes and is what the JSBSim twin computes
 DEFAULT_EQUATIONS = "full"
@@ -41,7 +41,6 @@ STATE_NAMES = ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi", "altitude")
 N_STATES = len(STATE_NAMES)
 # named rows of the state vector: x[THETA] rather than x[7]
 U, V, W, P, Q, R, PHI, THETA, PSI, ALTITUDE = range(N_STATES)
-_ROW = {name: i for i, name in enumerate(TABLE_QUANTITIES)}
 
 
 @dataclass(frozen=True)
@@ -86,87 +85,41 @@ class ReferenceArrays:
             q_rr_pp=ixz / iy,
         )
 
-
-class StepTerms:
-    """What stays fixed over the four RK4 stages of a step: the looked-up derivatives, the control
-    terms (derivative times deflection) and 1 - Zwdot, each of shape (N,)."""
-
-    def __init__(self, coefficients, surfaces):
-        c = coefficients
-        de, da, dr = surfaces
-        for name in ("Zu", "Zw", "Zq", "Xu", "Xw", "Mu", "Mw", "Mwdot", "Mq", "Ybeta", "Lbeta_p", "Lp_p", "Lr_p",
-                     "Nbeta_p", "Np_p", "Nr_p"):
-            setattr(self, name, c[_ROW[name]])
-        self.one_minus_zwdot = 1.0 - c[_ROW["Zwdot"]]
-        self.z_de, self.x_de, self.m_de = c[_ROW["Zde"]] * de, c[_ROW["Xde"]] * de, c[_ROW["Mde"]] * de
-        self.y_da, self.y_dr = c[_ROW["Yda"]] * da, c[_ROW["Ydr"]] * dr
-        self.l_da, self.l_dr = c[_ROW["Lda_p"]] * da, c[_ROW["Ldr_p"]] * dr
-        self.n_da, self.n_dr = c[_ROW["Nda_p"]] * da, c[_ROW["Ndr_p"]] * dr
+    def packed(self) -> np.ndarray:
+        """The reference of every case as one row of the compiled kernels' layout, shape (N, 12)
+        (harness.plant.kernels, REF_U0 ...)."""
+        return np.ascontiguousarray(np.column_stack([
+            self.u0_fps, self.w0_fps, self.theta0_rad, self.cos_theta0, self.sin_theta0, self.tan_theta0,
+            self.p_pq, self.p_qr, self.r_pq, self.r_qr, self.q_pr, self.q_rr_pp,
+        ]), dtype=float)
 
 
 def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, variant: str, gust=None):
-    """Time derivative of the state, the body-axis w-dot (ft/s^2) and the load factor nz (g).
+    """Time derivative of the airframe state, the body-axis w-dot (ft/s^2) and the load factor nz (g), for
+    arrays of N cases: the compiled harness.plant.kernels.airframe_rates, case by case.
 
-    ``gust`` (u, v, w gust velocities, ft/s, body axes) moves the air: the derivative terms act on the
-    velocities relative to the air, the kinematics on the inertial ones (gust rates are neglected).
-
-    ``coefficients`` is the (n_quantities, N) lookup of the schedule at the current Mach and
-    altitude; ``surfaces`` the (elevator, aileron, rudder) deflections from trim (rad).
+    ``x`` is (10, N) in the rows above; ``coefficients`` the (n_quantities, N) lookup of the schedule
+    (harness.plant.aircraft_data.TABLE_QUANTITIES, derivatives first); ``surfaces`` the (elevator,
+    aileron, rudder) deflections from trim (rad); ``gust`` (u, v, w gust velocities, ft/s, body axes)
+    moves the air.
     """
-    return stage_rates(x, StepTerms(coefficients, surfaces), ref, gravity_fps2, variant, gust, load_factor=True)
+    from harness.plant.kernels import N_COEFFICIENTS, airframe_rates_batch  # compiles on first use
+
+    x = np.ascontiguousarray(x, dtype=float)
+    n = x.shape[1]
+    surfaces = np.array([np.broadcast_to(np.asarray(s, dtype=float), (n,)) for s in surfaces])
+    gusts = np.zeros((3, n)) if gust is None else np.array([np.broadcast_to(np.asarray(g, dtype=float), (n,)) for g in gust])
+    coefficients = np.ascontiguousarray(np.asarray(coefficients, dtype=float)[:N_COEFFICIENTS])
+    g = np.ascontiguousarray(np.broadcast_to(np.asarray(gravity_fps2, dtype=float), (n,)))
+    rates, w_dot, nz = np.empty((N_STATES, n)), np.empty(n), np.empty(n)
+    airframe_rates_batch(x, coefficients, surfaces, gusts, ref.packed(), g, check_variant(variant) == "full",
+                         rates, w_dot, nz)
+    return rates, w_dot, nz
 
 
-def stage_rates(x, terms: StepTerms, ref: ReferenceArrays, gravity_fps2, variant: str, gust=None,
-                load_factor: bool = False):
-    """state_rates with the step's fixed terms given: the rates alone, or (with ``load_factor``) the rates,
-    w-dot and nz."""
-    u, v, w, p, q, r, phi, theta, psi, altitude = x
-    c = terms
-    g = gravity_fps2
-    big_u = ref.u0_fps + u
-    big_w = ref.w0_fps + w
-    if gust is None:
-        u_air, v_air, w_air = u, v, w
-    else:
-        u_air, v_air, w_air = u - gust[0], v - gust[1], w - gust[2]
-    beta = np.arctan2(v_air, np.sqrt((ref.u0_fps + u_air) ** 2 + (ref.w0_fps + w_air) ** 2))
-    cos0, sin0 = ref.cos_theta0, ref.sin_theta0
-    sin_theta, cos_theta = np.sin(theta), np.cos(theta)
-    sin_phi, cos_phi = np.sin(phi), np.cos(phi)
+def check_variant(variant: str) -> str:
+    if variant not in EQUATION_VARIANTS:
+        from harness.errors import HarnessError
 
-    if variant == "thesis":
-        g_dtheta = g * (theta - ref.theta0_rad)
-        gx = -g_dtheta * cos0
-        gz = -g_dtheta * sin0
-        gy = g * (phi * cos0 + psi * sin0)
-        phi_dot = p + r * ref.tan_theta0
-        theta_dot = q
-        psi_dot = r / cos0
-    else:
-        gx = -g * (sin_theta - sin0)
-        gz = g * (cos_theta * cos_phi - cos0)
-        gy = g * cos_theta * sin_phi
-        q_sin_r_cos = q * sin_phi + r * cos_phi
-        phi_dot = p + q_sin_r_cos * sin_theta / cos_theta
-        theta_dot = q * cos_phi - r * sin_phi
-        psi_dot = q_sin_r_cos / cos_theta
-
-    # thesis (6.21), w-dot solved for the implicit Zwdot term
-    w_dot = (c.Zu * u_air + c.Zw * w_air + (c.Zq + big_u) * q - p * v + c.z_de + gz) / c.one_minus_zwdot
-    u_dot = c.Xu * u_air + c.Xw * w_air + c.x_de - q * big_w + r * v + gx
-    q_dot = (
-        c.Mu * u_air + c.Mw * w_air + c.Mwdot * w_dot + c.Mq * q
-        + c.m_de + ref.q_pr * p * r + ref.q_rr_pp * (r * r - p * p)
-    )
-    # thesis (6.22), with the primed lateral derivatives on beta (6.23)-(6.25)
-    v_dot = c.Ybeta * beta + c.y_da + c.y_dr + p * big_w - r * big_u + gy
-    p_dot = c.Lbeta_p * beta + c.Lp_p * p + c.Lr_p * r + c.l_da + c.l_dr + ref.p_pq * p * q + ref.p_qr * q * r
-    r_dot = c.Nbeta_p * beta + c.Np_p * p + c.Nr_p * r + c.n_da + c.n_dr + ref.r_pq * p * q + ref.r_qr * q * r
-    altitude_dot = big_u * sin_theta - (v * sin_phi + big_w * cos_phi) * cos_theta
-    rates = np.array([u_dot, v_dot, w_dot, p_dot, q_dot, r_dot, phi_dot, theta_dot, psi_dot, altitude_dot])
-    if not load_factor:
-        return rates
-    # load factor along -z: minus the aerodynamic specific force (nominal -g cos(theta0) plus the
-    # perturbation), over g; cos(theta0) in level trim
-    z_specific_force = w_dot - big_u * q + p * v - gz - g * cos0
-    return rates, w_dot, -z_specific_force / g
+        raise HarnessError(f"Unknown equations '{variant}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
+    return variant

@@ -1,9 +1,9 @@
-"""The native reference plant: the thesis's derivative model (6.21)-(6.22) with its actuators.
+"""The native reference plant: the thesis's continuous model (6.21)-(6.22) with its actuators, compiled.
 
-Fixed-step classical RK4 over the rigid-body states; the actuators are discrete (Tustin) and run
-once per step before the integration, as JSBSim's flight-control system runs before its equations
-of motion. The derivatives are looked up once per step at the current Mach and altitude and held
-over the four RK4 stages (JSBSim too evaluates its aerodynamics once per frame); the trim reference
+Every case is 22 states, the airframe's and its actuators', integrated together by classical RK4 at a fixed
+step with the derivatives looked up at each stage's Mach and altitude and the actuators' limits applied
+inside the derivative function (harness.plant.kernels, compiled per case: a case's numbers do not depend
+on its batch). What the controller commands and the Dryden gusts are held over a step; the trim reference
 stays at the initial point; thrust is constant.
 """
 
@@ -13,20 +13,22 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.plant.actuators import ACTUATOR_MODELS, ActuatorBank, Surfaces, actuator_specs, max_step_s
-from harness.plant.aircraft_data import ScheduleTable, default_schedule
 from harness.backend import BackendBase
-from harness.plant.atmosphere import calibrated_airspeed_kts, gravity_fps2, speed_of_sound_fps, temperature_pressure
-from harness.plant.equations import (
-    ALTITUDE, DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W, ReferenceArrays,
-    StepTerms, stage_rates, state_rates,
-)
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, reference_conditions
-from harness.state import State, sample_time_s
+from harness.plant.actuators import (
+    ACTUATOR_MODELS, FOLLOWER_GAIN_RAD_S, Surfaces, actuator_arrays, actuator_specs, max_step_s,
+)
+from harness.plant.aircraft_data import DERIVATIVES, ScheduleTable, default_schedule, read_rudder_limit_schedule
+from harness.plant.atmosphere import gravity_fps2
+from harness.plant.equations import (
+    ALTITUDE, DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, THETA, ReferenceArrays, state_rates,
+)
 from harness.plant.turbulence import DrydenTurbulence
+from harness.state import STATE_FIELDS, State, sample_time_s
 
 DEFAULT_DT_S = 0.01
+MAX_SUBSTEPS = 64
 ACCELERATIONS = ("udot_fps2", "vdot_fps2", "wdot_fps2", "pdot_rad_s2", "qdot_rad_s2", "rdot_rad_s2")
 
 
@@ -38,6 +40,21 @@ def check_step(dt_s: float, specs) -> None:
             f"Step {dt_s:g} s is not accepted; use a step above 0 and at most {limit:.4f} s "
             "(the fastest actuator pole times the step must not exceed 1)."
         )
+
+
+def plant_model(schedule: ScheduleTable, rudder_variant: str, actuators: str, equations: str) -> tuple:
+    """What the compiled plant holds fixed over a run (harness.plant.kernels.plant_rates): the derivative table
+    in DERIVATIVES order and its breakpoints, the actuators, the rudder limit schedule, the variants."""
+    missing = [name for name in DERIVATIVES if name not in schedule.quantities]
+    if missing:
+        raise HarnessError(f"The schedule has no '{missing[0]}'; the native plant needs every derivative of "
+                           "harness.plant.aircraft_data.DERIVATIVES.")
+    table = np.ascontiguousarray(schedule.values[:, :, [schedule.index(name) for name in DERIVATIVES]], dtype=float)
+    act_a, act_b, act_c, rate, limit = actuator_arrays(rudder_variant)
+    rudder_vc_kts, rudder_limit_rad = read_rudder_limit_schedule()
+    return (table, np.asarray(schedule.mach, dtype=float), np.asarray(schedule.altitude_ft, dtype=float), act_a, act_b,
+            act_c, rate, limit, np.asarray(rudder_vc_kts, dtype=float), np.asarray(rudder_limit_rad, dtype=float),
+            FOLLOWER_GAIN_RAD_S, equations == "full", actuators == "ideal")
 
 
 class NativeBackend(BackendBase):
@@ -55,12 +72,17 @@ class NativeBackend(BackendBase):
         actuators: str = "thesis",
         turbulence: DrydenTurbulence | None = None,
         derivative_scales: np.ndarray | None = None,
+        substeps: int = 1,
     ):
         if equations not in EQUATION_VARIANTS:
             raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
         super().__init__()
         check_step(float(dt_s), actuator_specs(rudder_variant))
         self.dt_s = float(dt_s)
+        if not (isinstance(substeps, (int, np.integer)) and 1 <= substeps <= MAX_SUBSTEPS):
+            raise HarnessError(f"Substeps {substeps!r} is not accepted; use a whole number from 1 to {MAX_SUBSTEPS}.")
+        # RK4 steps per sample: the plant integrated finer than the controller samples it
+        self.substeps = int(substeps)
         self.equations = equations
         self.rudder_variant = rudder_variant
         self.actuator_model = actuators
@@ -71,112 +93,64 @@ class NativeBackend(BackendBase):
         if actuators not in ACTUATOR_MODELS:
             raise HarnessError(f"Unknown actuator model '{actuators}'; accepted: {', '.join(ACTUATOR_MODELS)}.")
         self.schedule = default_schedule() if schedule is None else schedule
-        self._actuators: ActuatorBank | None = None
 
     def options(self) -> dict:
         return {"equations": self.equations, "rudder_variant": self.rudder_variant, "actuators": self.actuator_model,
-                "dt_s": self.dt_s, **(self.turbulence.options() if self.turbulence else {})}
+                "dt_s": self.dt_s, **({"substeps": self.substeps} if self.substeps > 1 else {}),
+                **(self.turbulence.options() if self.turbulence else {})}
 
     def reset(self, points: Sequence[FlightPoint]) -> State:
+        from harness.plant import kernels  # compiled (or read from the cache) on the first reset
+
         self.check_points(points)
         refs = reference_conditions(list(points), self.schedule)
         n = len(refs)
-
-        def column(attr):
-            return np.array([getattr(r, attr) for r in refs])
-
+        self._kernels = kernels
         self._references = refs
-        self._ref = ReferenceArrays.from_references(refs)
-        self._actuators = ActuatorBank(self.dt_s, n, self.rudder_variant, self.actuator_model)
-        zeros = np.zeros(n)
-        self._actuators.reset(Surfaces(zeros, zeros, zeros))
-        self._x = np.zeros((N_STATES, n))
-        self._x[THETA] = self._ref.theta0_rad
-        self._x[ALTITUDE] = np.array([p.altitude_ft for p in points], dtype=float)
+        reference = ReferenceArrays.from_references(refs)
+        self._refs = reference.packed()
+        self._model = plant_model(self.schedule, self.rudder_variant, self.actuator_model, self.equations)
+        self._scales = self._case_scales(n)
+        self._x = np.zeros((n, kernels.N_PLANT_STATES))  # the actuators at rest at zero command
+        self._x[:, THETA] = reference.theta0_rad
+        self._x[:, ALTITUDE] = np.array([p.altitude_ft for p in points], dtype=float)
         self._steps = 0
         if self.turbulence is not None:
-            self.turbulence.reset(self._x[ALTITUDE], column("tas_fps"), self.dt_s)
-        self._gust = (zeros, zeros, zeros)
-        surfaces = Surfaces(zeros, zeros, zeros)
-        air = self._air_data(self._x)
-        _, w_dot, nz = state_rates(
-            self._x, self.schedule.lookup(air[2], self._x[ALTITUDE]), surfaces, self._ref, gravity_fps2(self._x[ALTITUDE]),
-            self.equations,
-        )
-        self._state = self._make_state(air, surfaces, surfaces, w_dot, nz)
+            self.turbulence.reset(self._x[:, ALTITUDE], np.array([r.tas_fps for r in refs]), self.dt_s)
+        self._gusts = np.zeros((3, n))
+        values = np.empty((len(STATE_FIELDS), n))
+        kernels.evaluate_batch(self._x, np.zeros((3, n)), self._gusts, self._refs, self._scales, self._model, 0.0, values,
+                               np.empty_like(self._x))
+        self._state = State(values)
         return self._state
+
+    def _case_scales(self, n: int) -> np.ndarray:
+        """The derivative scales of each case, (N, len(DERIVATIVES)), in the kernels' order."""
+        if self.derivative_scales is None:
+            return np.ones((n, len(DERIVATIVES)))
+        scales = np.asarray(self.derivative_scales, dtype=float)
+        rows = [self.schedule.index(name) for name in DERIVATIVES]
+        return np.ascontiguousarray(np.broadcast_to(scales, (len(self.schedule.quantities), n))[rows].T)
 
     def step(self, commands: Surfaces) -> State:
-        state = self.state
-        commands = Surfaces(*commands).for_cases(state.n_cases)
-        surfaces = self._actuators.step(commands, state.vc_kts)
-        x = self._x
-        coefficients = self.schedule.lookup(state.mach, state.altitude_ft)
-        if self.derivative_scales is not None:
-            coefficients = coefficients * self.derivative_scales
-        g = gravity_fps2(state.altitude_ft)
-        dt, ref, variant = self.dt_s, self._ref, self.equations
-        gust = self.turbulence.step() if self.turbulence is not None else None
-        terms = StepTerms(coefficients, surfaces)
-        k1, w_dot, nz = stage_rates(x, terms, ref, g, variant, gust, load_factor=True)
-        k2 = stage_rates(x + 0.5 * dt * k1, terms, ref, g, variant, gust)
-        k3 = stage_rates(x + 0.5 * dt * k2, terms, ref, g, variant, gust)
-        k4 = stage_rates(x + dt * k3, terms, ref, g, variant, gust)
-        if gust is not None:
-            self._gust = gust
-        self._x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        n = self._x.shape[0]
+        commands = np.array(Surfaces(*commands).for_cases(n))
+        if self.turbulence is not None:
+            self._gusts = np.array(self.turbulence.step())
         self._steps += 1
-        self._state = self._make_state(self._air_data(self._x), commands, surfaces, w_dot, nz)
+        values = np.empty((len(STATE_FIELDS), n))
+        self._kernels.step_batch(self._x, self.dt_s, self.substeps, commands, self._gusts, self._refs, self._scales, self._model,
+                                 sample_time_s(self._steps, self.dt_s), values)
+        self._state = State(values)
         return self._state
 
-    def _air_data(self, x):
-        """Air-relative true airspeed (ft/s), body U, Mach, calibrated airspeed (kt), body W, and the
-        air-relative body velocities (with the current gusts)."""
-        big_u = self._ref.u0_fps + x[U]
-        big_w = self._ref.w0_fps + x[W]
-        u_air, v_air, w_air = big_u - self._gust[0], x[V] - self._gust[1], big_w - self._gust[2]
-        tas = np.sqrt(u_air * u_air + v_air * v_air + w_air * w_air)
-        temperature, pressure = temperature_pressure(x[ALTITUDE])
-        mach = tas / speed_of_sound_fps(temperature)
-        return tas, big_u, mach, calibrated_airspeed_kts(mach, pressure), big_w, (u_air, v_air, w_air)
-
-    def _make_state(self, air, commands: Surfaces, surfaces: Surfaces, w_dot, nz) -> State:
-        tas, big_u, mach, vc, big_w, (u_air, v_air, w_air) = air
-        x = self._x
-        n = x.shape[1]
-        return State.from_fields(
-            time_s=np.full(n, sample_time_s(self._steps, self.dt_s)),
-            u_fps=big_u,
-            v_fps=x[V],
-            w_fps=big_w,
-            u_pert_fps=x[U],
-            w_pert_fps=x[W],
-            p_rad_s=x[P],
-            q_rad_s=x[Q],
-            r_rad_s=x[R],
-            phi_rad=x[PHI],
-            theta_rad=x[THETA],
-            psi_rad=x[PSI],
-            theta_pert_rad=x[THETA] - self._ref.theta0_rad,
-            altitude_ft=x[ALTITUDE],
-            tas_fps=tas,
-            mach=mach,
-            vc_kts=vc,
-            alpha_rad=np.arctan2(w_air, u_air),
-            beta_rad=np.arctan2(v_air, np.sqrt(u_air * u_air + w_air * w_air)),
-            wdot_fps2=w_dot,
-            nz_g=nz,
-            elevator_cmd_rad=commands.elevator_rad,
-            aileron_cmd_rad=commands.aileron_rad,
-            rudder_cmd_rad=commands.rudder_rad,
-            elevator_rad=surfaces.elevator_rad,
-            aileron_rad=surfaces.aileron_rad,
-            rudder_rad=surfaces.rudder_rad,
-            rudder_limit_rad=self._actuators.rudder_limit(vc),
-            u_gust_fps=self._gust[0],
-            v_gust_fps=self._gust[1],
-            w_gust_fps=self._gust[2],
-        )
+    @property
+    def plant_state(self) -> np.ndarray:
+        """The plant's own states, (N, 22): the airframe's ten (harness.plant.equations) then each surface's
+        actuator (harness.plant.kernels.actuator_row). Read-only."""
+        view = self._x.view()
+        view.flags.writeable = False
+        return view
 
 
 def accelerations_at_trim(point: FlightPoint, equations: str = DEFAULT_EQUATIONS) -> dict[str, float]:
@@ -184,8 +158,8 @@ def accelerations_at_trim(point: FlightPoint, equations: str = DEFAULT_EQUATIONS
     (zero by construction of the reference condition: what ``trim`` shows beside JSBSim's)."""
     backend = NativeBackend(equations=equations)
     backend.reset([point])
-    x = backend._x
+    x = np.ascontiguousarray(backend.plant_state[:, :N_STATES].T)
     zeros = Surfaces(np.zeros(1), np.zeros(1), np.zeros(1))
-    rates, _, _ = state_rates(x, backend.schedule.lookup([point.mach], [point.altitude_ft]), zeros, backend._ref,
-                              gravity_fps2(x[ALTITUDE]), equations)
+    rates, _, _ = state_rates(x, backend.schedule.lookup([point.mach], [point.altitude_ft]), zeros,
+                              ReferenceArrays.from_references(backend.references), gravity_fps2(x[ALTITUDE]), equations)
     return {name: float(value[0]) for name, value in zip(ACCELERATIONS, rates)}
