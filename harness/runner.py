@@ -19,7 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from harness import containment
-from harness.backend import Backend
+from harness.backend_interface import Backend
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
 from harness.results import Result, case_result, per_case

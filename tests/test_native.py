@@ -195,3 +195,36 @@ def test_bad_options_are_refused():
 def test_any_point_inside_the_envelope_runs():
     result = _run([FlightPoint(0.62, 31000.0)], "trim-hold", duration_s=1.0)[0]
     assert result.status == "ok"
+
+
+_UNCOMPILED_RUN = """
+import json, sys
+import numpy as np
+from harness.flight_points import point_by_name
+from harness.plant.native import NativeBackend
+from harness.state import Surfaces
+backend = NativeBackend()
+backend.reset([point_by_name("approach")])
+for k in range(30):
+    state = backend.step(Surfaces(np.array([0.02]), np.array([-0.3]), np.array([0.1 if k < 15 else -0.1])))
+print(json.dumps(state.values[:, 0].tolist()))
+"""
+
+
+def test_the_kernels_run_as_plain_python_with_numba_s_jit_disabled():
+    """NUMBA_DISABLE_JIT=1 runs the same functions uncompiled (for a debugger): the same numbers to rounding."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    environment = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    done = subprocess.run([sys.executable, "-c", _UNCOMPILED_RUN], capture_output=True, text=True, timeout=300,
+                          env=environment)
+    assert done.returncode == 0, done.stderr
+    uncompiled = np.array(json.loads(done.stdout))
+    backend = NativeBackend()
+    backend.reset([point_by_name("approach")])
+    for k in range(30):
+        state = backend.step(Surfaces(np.array([0.02]), np.array([-0.3]), np.array([0.1 if k < 15 else -0.1])))
+    assert np.allclose(uncompiled, state.values[:, 0], rtol=1e-12, atol=1e-15)

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-HEAVY = ("pandas", "matplotlib", "dask", "control", "jsbsim", "scipy")
+HEAVY = ("pandas", "matplotlib", "dask", "control", "jsbsim", "scipy", "numba")  # numba: nothing is compiled
 
 
 @pytest.mark.parametrize("arguments", [["points"], ["points", "--json"], ["controllers"], ["--help"], ["--version"],

@@ -20,7 +20,7 @@ import numpy as np
 
 from harness.plant.actuators import Surfaces, actuator_specs
 from harness.plant.aircraft_data import AIRCRAFT_NAME, aircraft_root
-from harness.backend import BackendBase
+from harness.backend_interface import BackendBase
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
 from harness.jsbsim.model import EARTH_RADIUS_FT

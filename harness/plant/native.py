@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from harness.backend import BackendBase
+from harness.backend_interface import BackendBase
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, reference_conditions
 from harness.plant.actuators import (
