@@ -10,7 +10,7 @@ from harness.results import Result
 from harness.units import readable_unit
 
 
-def _pyplot():
+def pyplot():
     """pyplot on the file-only Agg backend (machines with no screen), chosen when a figure is drawn."""
     import matplotlib
 
@@ -26,7 +26,7 @@ def plot_result(result: Result, path: Path) -> Path:
     data = result.data
     t = data["time_s"]
     meta = result.metadata
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex=True)
     panels = [
         ("body rates (deg/s)", [("p_rad_s", "p_cmd_rad_s"), ("q_rad_s", "q_cmd_rad_s"), ("r_rad_s", "r_cmd_rad_s")]),
@@ -67,48 +67,6 @@ def plot_result(result: Result, path: Path) -> Path:
     return path
 
 
-def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> Path:
-    """One panel per compared signal, in degrees, deg/s, ft/s or ft: native solid, JSBSim dashed, and their
-    difference (right axis, red)."""
-    from harness.jsbsim.crosscheck import SURFACE_SIGNALS, aligned
-
-    signals = list(case["signals"])
-    columns = 4
-    rows = -(-len(signals) // columns)
-    plt = _pyplot()
-    fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 2.6 * rows), sharex=True)
-    t = native.data["time_s"].to_numpy()
-    for ax, name in zip(axes.flat, signals):
-        x_native, x_jsbsim = aligned(native.data[name].to_numpy(), jsbsim.data[name].to_numpy(),
-                                     name not in SURFACE_SIGNALS, name in SURFACE_SIGNALS)
-        times = t[: len(x_native)]
-        label, unit, scale = readable_unit(name)
-        ax.plot(times, x_native * scale, label="native")
-        ax.plot(times, x_jsbsim * scale, "--", label="JSBSim")
-        twin = ax.twinx()
-        twin.plot(times, (x_jsbsim - x_native) * scale, color="tab:red", linewidth=0.8)
-        twin.tick_params(axis="y", colors="tab:red", labelsize="x-small")
-        verdict = case["signals"][name]
-        ax.set_title(f"{label} ({unit}): {verdict['pct_diff']:.2f} % (tol {verdict['tolerance_pct']:g} %)"
-                     f"{'' if verdict['pass'] else ' FAIL'}" if unit else
-                     f"{label}: {verdict['pct_diff']:.2f} % (tol {verdict['tolerance_pct']:g} %)", fontsize="small")
-        ax.tick_params(labelsize="x-small")
-        ax.grid(True, alpha=0.3)
-    for ax in list(axes.flat)[len(signals):]:
-        ax.set_visible(False)
-    grid = np.atleast_2d(axes)
-    for column in range(grid.shape[1]):  # the lowest panel of each column carries the time axis
-        lowest = [ax for ax in grid[:, column] if ax.get_visible()][-1]
-        lowest.set_xlabel("time (s)")
-        lowest.xaxis.set_tick_params(labelbottom=True)
-    axes.flat[0].legend(fontsize="x-small")
-    fig.suptitle(f"{case['scenario']} at {case['point']}: change from the initial value; red: JSBSim - native")
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
-
-
 def plot_overlay(paths: list[Path], signals: tuple[str, ...], out: Path, strict: bool) -> Path:
     """Runs overlaid, one panel per signal in the units a person reads, one line per run (named by its
     file). ``strict``: every signal must be in every run (signals asked for); else draw those present."""
@@ -132,7 +90,7 @@ def plot_overlay(paths: list[Path], signals: tuple[str, ...], out: Path, strict:
     shown = [s for s in signals if all(s in d for d in runs.values())]
     if not shown:
         raise HarnessError(f"None of {', '.join(signals)} is in every run; give --signals the runs share.")
-    plt = _pyplot()
+    plt = pyplot()
     columns = min(len(shown), 2)
     rows = -(-len(shown) // columns)
     fig, axes = plt.subplots(rows, columns, figsize=(7.0 * columns, 3.0 * rows + 0.6), squeeze=False, sharex=True)

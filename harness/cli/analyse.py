@@ -220,7 +220,7 @@ def _uncertainty(samples: int, derivatives: str | None, seed: int) -> list[tuple
 def _write_history(out: Path, history: list[dict]) -> None:
     import pandas as pd
 
-    from harness.plotting import _pyplot
+    from harness.plotting import pyplot
 
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -228,7 +228,7 @@ def _write_history(out: Path, history: list[dict]) -> None:
         raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
     table = pd.DataFrame(history)
     table.to_csv(out / "history.csv", index=False)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.0))
     ax.plot(table["evaluations"], table["best_cost"].cummin(), marker="o")
     ax.set_yscale("symlog")

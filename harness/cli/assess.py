@@ -23,7 +23,9 @@ def cmd_assess(args) -> int:
 
     make_backend(args.backend, dt_s=args.dt_s)  # refuse a bad backend or step now, in one sentence
 
-    native = backend_factory("native", dt_s=args.dt_s, equations=args.equations)
+    if args.substeps != 1:
+        make_backend("native", dt_s=args.dt_s, substeps=args.substeps)  # refuse a bad count now, in one sentence
+    native = backend_factory("native", dt_s=args.dt_s, equations=args.equations, substeps=args.substeps)
     jsbsim = backend_factory("jsbsim", dt_s=args.dt_s)
 
     show_progress = None if args.quiet else progress_bar()
@@ -57,6 +59,9 @@ def add_parsers(sub) -> None:
                              "four points beside the thesis's best, adaptive P-SMC (repeatable)")
     assess.add_argument("--out", default="assessment", help="report folder (default ./assessment)")
     assess.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    assess.add_argument("--substeps", type=int, default=1, metavar="N",
+                        help="the native plant's RK4 steps per step, the controllers still sampling at --dt-s "
+                             "(default 1; for checking that a verdict does not move with the plant's integration)")
     assess.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
     assess.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
                         help=f"the native plant's equations (default {DEFAULT_EQUATIONS}; thesis: (6.21)-(6.22) as "

@@ -84,7 +84,7 @@ def validate_aircraft_root(root: Path) -> Path:
     if not aircraft_file.is_file():
         raise HarnessError(f"No JSBSim aircraft at {aircraft_file}; --aircraft-root must hold "
                            f"aircraft/{AIRCRAFT_NAME}/{AIRCRAFT_NAME}.xml.")
-    from harness.jsbsim.replay import refuse_entities
+    from harness.jsbsim.xml_safety import refuse_entities
 
     for path in aircraft_file.parent.rglob("*.xml"):
         try:

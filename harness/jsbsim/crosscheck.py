@@ -22,6 +22,7 @@ import numpy as np
 from harness.errors import HarnessError
 from harness.flight_points import THESIS_POINTS, FlightPoint
 from harness.results import Result
+from harness.units import readable_unit
 
 
 @dataclass(frozen=True)
@@ -169,8 +170,6 @@ def write_cases(cases: list[dict], runs: dict, out: Path, stem: str, figure_name
     named ``figure_name(case)`` (default: stem, point, scenario and controller); the CSV's path."""
     import pandas as pd
 
-    from harness.plotting import plot_comparison
-
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -185,3 +184,45 @@ def write_cases(cases: list[dict], runs: dict, out: Path, stem: str, figure_name
                 f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}")
         plot_comparison(native, jsbsim, case, out / f"{name}.png")
     return csv_path
+
+
+def plot_comparison(native: Result, jsbsim: Result, case: dict, path: Path) -> Path:
+    """One panel per compared signal, in degrees, deg/s, ft/s or ft: native solid, JSBSim dashed, and their
+    difference (right axis, red)."""
+    from harness.plotting import pyplot
+
+    signals = list(case["signals"])
+    columns = 4
+    rows = -(-len(signals) // columns)
+    plt = pyplot()
+    fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 2.6 * rows), sharex=True)
+    t = native.data["time_s"].to_numpy()
+    for ax, name in zip(axes.flat, signals):
+        x_native, x_jsbsim = aligned(native.data[name].to_numpy(), jsbsim.data[name].to_numpy(),
+                                     name not in SURFACE_SIGNALS, name in SURFACE_SIGNALS)
+        times = t[: len(x_native)]
+        label, unit, scale = readable_unit(name)
+        ax.plot(times, x_native * scale, label="native")
+        ax.plot(times, x_jsbsim * scale, "--", label="JSBSim")
+        twin = ax.twinx()
+        twin.plot(times, (x_jsbsim - x_native) * scale, color="tab:red", linewidth=0.8)
+        twin.tick_params(axis="y", colors="tab:red", labelsize="x-small")
+        verdict = case["signals"][name]
+        ax.set_title(f"{label} ({unit}): {verdict['pct_diff']:.2f} % (tol {verdict['tolerance_pct']:g} %)"
+                     f"{'' if verdict['pass'] else ' FAIL'}" if unit else
+                     f"{label}: {verdict['pct_diff']:.2f} % (tol {verdict['tolerance_pct']:g} %)", fontsize="small")
+        ax.tick_params(labelsize="x-small")
+        ax.grid(True, alpha=0.3)
+    for ax in list(axes.flat)[len(signals):]:
+        ax.set_visible(False)
+    grid = np.atleast_2d(axes)
+    for column in range(grid.shape[1]):  # the lowest panel of each column carries the time axis
+        lowest = [ax for ax in grid[:, column] if ax.get_visible()][-1]
+        lowest.set_xlabel("time (s)")
+        lowest.xaxis.set_tick_params(labelbottom=True)
+    axes.flat[0].legend(fontsize="x-small")
+    fig.suptitle(f"{case['scenario']} at {case['point']}: change from the initial value; red: JSBSim - native")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path

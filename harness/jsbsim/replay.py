@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from harness.state import Surfaces
+from harness.jsbsim.xml_safety import refuse_entities
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
 from harness.jsbsim.properties import SCRIPT_OUTPUTS
@@ -46,13 +47,6 @@ class ReplayController:
 
 
 MAX_SCRIPT_DT_S = 0.1
-
-
-def refuse_entities(path: Path, text: str) -> None:
-    """An XML entity declaration is refused: JSBSim does not expand it and would run with an empty value."""
-    if "<!ENTITY" in text:
-        raise HarnessError(f"{path} declares an XML entity (<!ENTITY ...>), which JSBSim does not expand; write the "
-                           "value in place.")
 
 
 def validate_script(script: Path, out_dir: Path) -> None:

@@ -272,7 +272,7 @@ def plant_rates(x, commands, gust, ref, scales, model, work, out):
     """d/dt of one case's 22 plant states into ``out``; returns w-dot (ft/s^2) and nz (g) of this stage.
     ``model`` is the tuple harness.plant.native.plant_model builds (the table, the actuators, the variant)."""
     (table, mach_bp, altitude_bp, act_a, act_b, act_c, rate_limit, fixed_limit, rudder_vc, rudder_limit,
-     follower_gain, full, ideal) = model
+     smallest_limit, follower_gain, full, ideal) = model
     coefficients, surfaces = work
     _, mach, layer, dh, temperature, _, _, _ = air_data(x, ref, gust)
     look_up(table, mach_bp, altitude_bp, mach, x[ALTITUDE], scales, coefficients)
@@ -285,10 +285,9 @@ def plant_rates(x, commands, gust, ref, scales, model, work, out):
         limit = fixed_limit[s]
         if math.isnan(limit):  # scheduled on calibrated airspeed
             z = x[N_STATES + s * ACTUATOR_STATES + MAX_FILTER_ORDER]
-            smallest = rudder_limit.min()
             # below the schedule's smallest limit neither clip acts, whatever the airspeed: the limit (two
             # powers in the pressure and impact-pressure relations) is worked out only when it can matter
-            limit = (smallest if abs(commands[s]) < smallest and abs(z) < smallest
+            limit = (smallest_limit if abs(commands[s]) < smallest_limit and abs(z) < smallest_limit
                      else rudder_limit_rad(mach, layer, dh, temperature, rudder_vc, rudder_limit))
         surfaces[s] = surface_position(x, s, limit)
         actuator_rates(x, s, commands[s], limit, act_a, act_b, act_c, rate_limit, follower_gain, out)
@@ -328,7 +327,7 @@ _WRITTEN_ROWS = np.array([STATE_INDEX[name] for name in _WRITTEN])
 @kernel
 def write_state(x, commands, gust, ref, model, time_s, w_dot, nz, out, i):
     """Case i's column of the State (harness.state.STATE_FIELDS) from its plant state."""
-    fixed_limit, rudder_vc, rudder_limit, ideal = model[7], model[8], model[9], model[12]
+    fixed_limit, rudder_vc, rudder_limit, ideal = model[7], model[8], model[9], model[13]
     tas, mach, layer, dh, temperature, u_air, v_air, w_air = air_data(x, ref, gust)
     vc = calibrated_airspeed_kts(mach, pressure_psf(layer, dh, temperature))
     scheduled = interpolate(rudder_vc, rudder_limit, vc)

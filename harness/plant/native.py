@@ -44,7 +44,8 @@ def check_step(dt_s: float, specs) -> None:
 
 def plant_model(schedule: ScheduleTable, rudder_variant: str, actuators: str, equations: str) -> tuple:
     """What the compiled plant holds fixed over a run (harness.plant.kernels.plant_rates): the derivative table
-    in DERIVATIVES order and its breakpoints, the actuators, the rudder limit schedule, the variants."""
+    in DERIVATIVES order and its breakpoints, the actuators, the rudder limit schedule and its smallest limit,
+    the variants."""
     missing = [name for name in DERIVATIVES if name not in schedule.quantities]
     if missing:
         raise HarnessError(f"The schedule has no '{missing[0]}'; the native plant needs every derivative of "
@@ -54,7 +55,7 @@ def plant_model(schedule: ScheduleTable, rudder_variant: str, actuators: str, eq
     rudder_vc_kts, rudder_limit_rad = read_rudder_limit_schedule()
     return (table, np.asarray(schedule.mach, dtype=float), np.asarray(schedule.altitude_ft, dtype=float), act_a, act_b,
             act_c, rate, limit, np.asarray(rudder_vc_kts, dtype=float), np.asarray(rudder_limit_rad, dtype=float),
-            FOLLOWER_GAIN_RAD_S, equations == "full", actuators == "ideal")
+            float(np.min(rudder_limit_rad)), FOLLOWER_GAIN_RAD_S, equations == "full", actuators == "ideal")
 
 
 class NativeBackend(BackendBase):
@@ -118,6 +119,7 @@ class NativeBackend(BackendBase):
         if self.turbulence is not None:
             self.turbulence.reset(self._x[:, ALTITUDE], np.array([r.tas_fps for r in refs]), self.dt_s)
         self._gusts = np.zeros((3, n))
+        self._commands = np.zeros((3, n))  # what step() was asked, refilled each step (the State keeps a copy)
         values = np.empty((len(STATE_FIELDS), n))
         kernels.evaluate_batch(self._x, np.zeros((3, n)), self._gusts, self._refs, self._scales, self._model, 0.0, values,
                                np.empty_like(self._x))
@@ -134,13 +136,18 @@ class NativeBackend(BackendBase):
 
     def step(self, commands: Surfaces) -> State:
         n = self._x.shape[0]
-        commands = np.array(Surfaces(*commands).for_cases(n))
+        demanded = self._commands
+        try:  # each surface a value for every case, or one value for all
+            demanded[0], demanded[1], demanded[2] = commands
+        except ValueError:
+            shapes = ", ".join(str(np.shape(c)) for c in commands)
+            raise ValueError(f"surface commands of shapes {shapes} for {n} cases") from None
         if self.turbulence is not None:
             self._gusts = np.array(self.turbulence.step())
         self._steps += 1
         values = np.empty((len(STATE_FIELDS), n))
-        self._kernels.step_batch(self._x, self.dt_s, self.substeps, commands, self._gusts, self._refs, self._scales, self._model,
-                                 sample_time_s(self._steps, self.dt_s), values)
+        self._kernels.step_batch(self._x, self.dt_s, self.substeps, demanded, self._gusts, self._refs, self._scales,
+                                 self._model, sample_time_s(self._steps, self.dt_s), values)
         self._state = State(values)
         return self._state
 
