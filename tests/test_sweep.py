@@ -126,6 +126,7 @@ def test_corrupt_store_file_is_detected_and_recomputed(tmp_path, capsys):
     assert len(results) == 20 and results["key"].is_unique
 
 
+@pytest.mark.slow
 def test_sigint_then_resume_runs_each_case_exactly_once(tmp_path):
     spec_text = SPEC.replace("batch_size = 4", "batch_size = 1").replace("duration_s = 3.0", "duration_s = 8.0")
     path = write_spec(tmp_path, spec_text)

@@ -1,22 +1,17 @@
 """The native plant's compiled kernels: the thesis's continuous model, one case at a time, in scalar code.
 
-The plant of one case is 22 states: the airframe's ten (harness.plant.equations: u, v, w, p, q, r, phi,
-theta, psi, altitude) and, for each surface, its actuator's transfer function in state-space form (up to
-three states) and the rate-limited surface position. All of them advance together in one classical RK4
-step; at every stage the air data are worked out from that stage's state (with the step's gusts), the
-derivatives are looked up at that stage's Mach and altitude, and the actuators' rate and position limits
-and the rudder's airspeed schedule are applied inside the derivative function. Only the surface commands
-(what the controller asked at the step's start) and the gusts (Dryden, one draw a step) are held over the
-step, as a sampled controller and a discrete turbulence filter hold them.
-
-The actuators' continuous model (the limited follower of the rate limit, its gain) is described in
-harness.plant.actuators. The clamps make the right-hand side Lipschitz but not smooth: where a limit switches
-on or off, RK4's local error falls to second order, so a case that hits a limit converges more slowly than
-dt^4 (docs/model.md, "Integration", has the measured orders).
+A case is 22 states: the airframe's ten (harness.plant.equations) and, for each surface, its actuator's
+transfer function in state-space form (up to three states) and its rate-limited position (the model:
+harness.plant.actuators). All advance together in one classical RK4 step; at every stage the air data come
+from that stage's state, the derivatives are looked up at its Mach and altitude, and the rate and position
+limits and the rudder's airspeed schedule act inside the derivative function. Held over a step: the surface
+commands (the controller samples at the step) and the gusts (one Dryden draw a step). The clamps make the
+right-hand side Lipschitz but not smooth, so a case that rides a limit converges more slowly than dt^4
+(docs/model.md, "Convergence").
 
 Everything compiled lives in this one file: numba's on-disk cache is keyed on the file of each compiled
 function, so a kernel calling into another file would keep that file's old code after it changed.
-``kernel`` compiles with numba (``cache=True``); ``NUMBA_DISABLE_JIT=1`` runs the same functions as Python.
+``NUMBA_DISABLE_JIT=1`` runs the same functions as plain Python.
 """
 
 from __future__ import annotations
@@ -43,8 +38,8 @@ def kernel(function):
 
 
 def part(function):
-    """A kernel that the kernels calling it take in whole (numba's inlining of its own IR): arrays handed to
-    a call cost two reference-count updates each, which at these sizes is most of the work."""
+    """A kernel inlined into the kernels that call it (numba's inlining of its own IR): the small functions of
+    every stage, and what runs once a case a step (a call's arguments cost more than these functions' work)."""
     return numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(function)
 
 
@@ -56,7 +51,6 @@ N_COEFFICIENTS = len(DERIVATIVES)
 # a case's reference condition and inertia coupling (harness.plant.equations.ReferenceArrays.packed)
 (REF_U0, REF_W0, REF_THETA0, REF_COS0, REF_SIN0, REF_TAN0,
  REF_P_PQ, REF_P_QR, REF_R_PQ, REF_R_QR, REF_Q_PR, REF_Q_RR_PP) = range(12)
-N_REFERENCE = 12
 
 # the actuator states of surface s (0 elevator, 1 aileron, 2 rudder): the transfer function's up to three
 # (unused ones stay zero), then the rate-limited position z
@@ -64,13 +58,6 @@ MAX_FILTER_ORDER = 3
 ACTUATOR_STATES = MAX_FILTER_ORDER + 1
 N_PLANT_STATES = N_STATES + 3 * ACTUATOR_STATES
 
-
-def actuator_row(surface: int) -> int:
-    """The first of a surface's actuator states in the plant's state vector."""
-    return N_STATES + surface * ACTUATOR_STATES
-
-
-# ------------------------------------------------------------------ air data and the table
 
 @part
 def atmosphere_layer(altitude_ft):
@@ -151,8 +138,6 @@ def look_up(table, mach_bp, altitude_bp, mach, altitude_ft, scales, out):
         out[k] = value * scales[k]
 
 
-# ------------------------------------------------------------------ the airframe, thesis (6.21)-(6.22)
-
 @kernel
 def airframe_rates(x, c, de, da, dr, gust, ref, g, full, out):
     """The time derivative of the ten airframe states of one case into ``out[:10]``; returns the body-axis
@@ -214,8 +199,6 @@ def airframe_rates(x, c, de, da, dr, gust, ref, g, full, out):
     return w_dot, -z_specific_force / g
 
 
-# ------------------------------------------------------------------ the actuators, thesis section 7.2
-
 @part
 def clamp(x, low, high):
     return min(max(x, low), high)
@@ -246,8 +229,6 @@ def actuator_rates(x, s, command_rad, limit_rad, act_a, act_b, act_c, rate_limit
     out[row + MAX_FILTER_ORDER] = clamp(y_dot + follower_gain_rad_s * (y - z), -rate_limit_rad_s[s], rate_limit_rad_s[s])
 
 
-# ------------------------------------------------------------------ one case's plant
-
 @part
 def air_data(x, ref, gust):
     """True airspeed (ft/s), Mach, the atmosphere's layer answers (atmosphere_layer) and the air-relative body
@@ -267,15 +248,12 @@ def rudder_limit_rad(mach, layer, dh, temperature_k, rudder_vc_kts, rudder_limit
     return interpolate(rudder_vc_kts, rudder_limit, vc)
 
 
-@kernel
-def plant_rates(x, commands, gust, ref, scales, model, work, out):
-    """d/dt of one case's 22 plant states into ``out``; returns w-dot (ft/s^2) and nz (g) of this stage.
-    ``model`` is the tuple harness.plant.native.plant_model builds (the table, the actuators, the variant)."""
-    (table, mach_bp, altitude_bp, act_a, act_b, act_c, rate_limit, fixed_limit, rudder_vc, rudder_limit,
-     smallest_limit, follower_gain, full, ideal) = model
-    coefficients, surfaces = work
-    _, mach, layer, dh, temperature, _, _, _ = air_data(x, ref, gust)
-    look_up(table, mach_bp, altitude_bp, mach, x[ALTITUDE], scales, coefficients)
+@part
+def actuators(x, commands, mach, layer, dh, temperature, model, surfaces, out):
+    """The surfaces of one case's state into ``surfaces`` and the rates of its actuator states into
+    ``out[10:]``: the part of the plant's rates that the commands reach."""
+    (_, _, _, act_a, act_b, act_c, rate_limit, fixed_limit, rudder_vc, rudder_limit, smallest_limit, follower_gain, _,
+     ideal) = model
     for s in range(3):
         if ideal:  # the surfaces follow their commands at once, without limits
             surfaces[s] = commands[s]
@@ -291,16 +269,35 @@ def plant_rates(x, commands, gust, ref, scales, model, work, out):
                      else rudder_limit_rad(mach, layer, dh, temperature, rudder_vc, rudder_limit))
         surfaces[s] = surface_position(x, s, limit)
         actuator_rates(x, s, commands[s], limit, act_a, act_b, act_c, rate_limit, follower_gain, out)
+
+
+@kernel
+def plant_rates(x, commands, gust, ref, scales, model, work, out):
+    """d/dt of one case's 22 plant states into ``out``; returns w-dot (ft/s^2) and nz (g) of this stage.
+    ``model`` is the tuple harness.plant.native.plant_model builds (the table, the actuators, the variant)."""
+    table, mach_bp, altitude_bp, full = model[0], model[1], model[2], model[12]
+    coefficients, surfaces = work
+    _, mach, layer, dh, temperature, _, _, _ = air_data(x, ref, gust)
+    look_up(table, mach_bp, altitude_bp, mach, x[ALTITUDE], scales, coefficients)
+    actuators(x, commands, mach, layer, dh, temperature, model, surfaces, out)
     return airframe_rates(x, coefficients, surfaces[0], surfaces[1], surfaces[2], gust, ref,
                           gravity_fps2(x[ALTITUDE]), full, out)
 
 
-@kernel
-def rk4_step(x, dt, commands, gust, ref, scales, model, work, stages):
-    """One classical RK4 step of one case's plant, in place."""
+@part
+def rk4_step(x, dt, commands, gust, ref, scales, model, work, stages, rates_here):
+    """One classical RK4 step of one case's plant, in place. ``rates_here``: the airframe's rates at x (its
+    first ten entries) when they are known, from the end of the step before (the surfaces being states,
+    those rates reach no command: only the actuators' part is worked out again), or None."""
     k1, k2, k3, k4, xs = stages
     n = x.shape[0]
-    plant_rates(x, commands, gust, ref, scales, model, work, k1)
+    if rates_here is None:
+        plant_rates(x, commands, gust, ref, scales, model, work, k1)
+    else:
+        for j in range(N_STATES):
+            k1[j] = rates_here[j]
+        _, mach, layer, dh, temperature, _, _, _ = air_data(x, ref, gust)
+        actuators(x, commands, mach, layer, dh, temperature, model, work[1], k1)
     for j in range(n):
         xs[j] = x[j] + 0.5 * dt * k1[j]
     plant_rates(xs, commands, gust, ref, scales, model, work, k2)
@@ -314,7 +311,6 @@ def rk4_step(x, dt, commands, gust, ref, scales, model, work, stages):
         x[j] = x[j] + (dt / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
-# the State's fields in the order write_state lists them (checked against harness.state at import)
 _WRITTEN = ("time_s", "u_fps", "v_fps", "w_fps", "u_pert_fps", "w_pert_fps", "p_rad_s", "q_rad_s", "r_rad_s",
             "phi_rad", "theta_rad", "psi_rad", "theta_pert_rad", "altitude_ft", "tas_fps", "mach", "vc_kts",
             "alpha_rad", "beta_rad", "wdot_fps2", "nz_g", "elevator_cmd_rad", "aileron_cmd_rad", "rudder_cmd_rad",
@@ -324,7 +320,7 @@ if sorted(_WRITTEN) != sorted(STATE_INDEX):
 _WRITTEN_ROWS = np.array([STATE_INDEX[name] for name in _WRITTEN])
 
 
-@kernel
+@part
 def write_state(x, commands, gust, ref, model, time_s, w_dot, nz, out, i):
     """Case i's column of the State (harness.state.STATE_FIELDS) from its plant state."""
     fixed_limit, rudder_vc, rudder_limit, ideal = model[7], model[8], model[9], model[13]
@@ -350,26 +346,30 @@ def write_state(x, commands, gust, ref, model, time_s, w_dot, nz, out, i):
         out[_WRITTEN_ROWS[f], i] = values[f]
 
 
-@kernel
+@part
 def _buffers(n_states):
+    """The scratch arrays of one case's evaluation: (coefficients, surfaces) and the five RK4 stages."""
     work = (np.empty(N_COEFFICIENTS), np.empty(3))
-    stages = (np.empty(n_states), np.empty(n_states), np.empty(n_states), np.empty(n_states), np.empty(n_states))
-    return work, stages
+    return work, (np.empty(n_states), np.empty(n_states), np.empty(n_states), np.empty(n_states), np.empty(n_states))
 
 
 @kernel
-def step_batch(x, dt, substeps, commands, gusts, refs, scales, model, time_s, out):
+def step_batch(x, dt, substeps, commands, gusts, refs, scales, model, reuse_rates, rates, time_s, out):
     """One step of every case (x: (N, 22), in place), each case on its own: its State column into ``out``
-    (len(STATE_FIELDS), N), w-dot and nz those of the new state (the surfaces being states, they do not
-    depend on the next command). The step is ``substeps`` RK4 steps of dt / substeps, the commands and gusts
-    held over all of them. A case's numbers do not depend on the others of its batch."""
+    (len(STATE_FIELDS), N), w-dot and nz those of the new state (the surfaces being states, they reach no
+    command yet to come). The step is ``substeps`` RK4 steps of dt / substeps, the commands and gusts held over
+    all of them. ``rates`` (N, 22) holds each case's rates at its state, from the step before or the reset, and
+    gets those at the new state; with ``reuse_rates`` (the gusts unchanged since they were worked out, and
+    actuators that are states) the first RK4 stage takes the airframe's part of them as they are, exactly
+    what it would compute. A case's numbers do not depend on the others of its batch."""
     work, stages = _buffers(x.shape[1])
     for i in range(x.shape[0]):
         command = commands[:, i]
         gust = gusts[:, i]
-        for _ in range(substeps):
-            rk4_step(x[i], dt / substeps, command, gust, refs[i], scales[i], model, work, stages)
-        w_dot, nz = plant_rates(x[i], command, gust, refs[i], scales[i], model, work, stages[0])
+        for k in range(substeps):
+            known = rates[i] if reuse_rates and k == 0 else None
+            rk4_step(x[i], dt / substeps, command, gust, refs[i], scales[i], model, work, stages, known)
+        w_dot, nz = plant_rates(x[i], command, gust, refs[i], scales[i], model, work, rates[i])
         write_state(x[i], command, gust, refs[i], model, time_s, w_dot, nz, out, i)
 
 

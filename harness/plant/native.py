@@ -121,8 +121,9 @@ class NativeBackend(BackendBase):
         self._gusts = np.zeros((3, n))
         self._commands = np.zeros((3, n))  # what step() was asked, refilled each step (the State keeps a copy)
         values = np.empty((len(STATE_FIELDS), n))
+        self._rates = np.empty_like(self._x)  # each case's rates at its state (kernels.step_batch)
         kernels.evaluate_batch(self._x, np.zeros((3, n)), self._gusts, self._refs, self._scales, self._model, 0.0, values,
-                               np.empty_like(self._x))
+                               self._rates)
         self._state = State(values)
         return self._state
 
@@ -146,15 +147,17 @@ class NativeBackend(BackendBase):
             self._gusts = np.array(self.turbulence.step())
         self._steps += 1
         values = np.empty((len(STATE_FIELDS), n))
+        # the rates kept from the last step hold while the gusts do, and while the surfaces are actuator states
+        reuse = self.turbulence is None and self.actuator_model != "ideal"
         self._kernels.step_batch(self._x, self.dt_s, self.substeps, demanded, self._gusts, self._refs, self._scales,
-                                 self._model, sample_time_s(self._steps, self.dt_s), values)
+                                 self._model, reuse, self._rates, sample_time_s(self._steps, self.dt_s), values)
         self._state = State(values)
         return self._state
 
     @property
     def plant_state(self) -> np.ndarray:
         """The plant's own states, (N, 22): the airframe's ten (harness.plant.equations) then each surface's
-        actuator (harness.plant.kernels.actuator_row). Read-only."""
+        actuator states (harness.plant.kernels). Read-only."""
         view = self._x.view()
         view.flags.writeable = False
         return view
