@@ -228,3 +228,20 @@ def test_the_kernels_run_as_plain_python_with_numba_s_jit_disabled():
     for k in range(30):
         state = backend.step(Surfaces(np.array([0.02]), np.array([-0.3]), np.array([0.1 if k < 15 else -0.1])))
     assert np.allclose(uncompiled, state.values[:, 0], rtol=1e-12, atol=1e-15)
+
+
+def test_the_first_stage_s_kept_rates_are_the_rates_worked_out_again():
+    """Each step's first RK4 stage takes the airframe's rates from the end of the step before: the same bits as
+    working them out afresh, with commands that move every surface and reach the rate and position limits."""
+    points = [point_by_name(name) for name in ("climb", "cruise", "descent", "approach")]
+    histories = []
+    for reuse in (True, False):
+        backend = NativeBackend()
+        backend.reset(points)
+        backend._reuse_rates = reuse
+        states = []
+        for k in range(300):
+            commands = np.array([0.01 * np.sin(k / 10), 0.8 * np.cos(k / 7), 0.4 * np.sin(k / 5)])
+            states.append(backend.step(Surfaces(*(np.full(4, c) for c in commands))).values)
+        histories.append(np.array(states))
+    assert np.array_equal(histories[0], histories[1])

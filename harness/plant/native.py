@@ -122,6 +122,8 @@ class NativeBackend(BackendBase):
         self._commands = np.zeros((3, n))  # what step() was asked, refilled each step (the State keeps a copy)
         values = np.empty((len(STATE_FIELDS), n))
         self._rates = np.empty_like(self._x)  # each case's rates at its state (kernels.step_batch)
+        # the airframe's rates kept from the last step hold while the gusts do and the surfaces are actuator states
+        self._reuse_rates = self.turbulence is None and self.actuator_model != "ideal"
         kernels.evaluate_batch(self._x, np.zeros((3, n)), self._gusts, self._refs, self._scales, self._model, 0.0, values,
                                self._rates)
         self._state = State(values)
@@ -147,10 +149,8 @@ class NativeBackend(BackendBase):
             self._gusts = np.array(self.turbulence.step())
         self._steps += 1
         values = np.empty((len(STATE_FIELDS), n))
-        # the rates kept from the last step hold while the gusts do, and while the surfaces are actuator states
-        reuse = self.turbulence is None and self.actuator_model != "ideal"
         self._kernels.step_batch(self._x, self.dt_s, self.substeps, demanded, self._gusts, self._refs, self._scales,
-                                 self._model, reuse, self._rates, sample_time_s(self._steps, self.dt_s), values)
+                                 self._model, self._reuse_rates, self._rates, sample_time_s(self._steps, self.dt_s), values)
         self._state = State(values)
         return self._state
 
