@@ -177,3 +177,36 @@ def test_the_equivalent_roll_mode_fit_recovers_a_first_order_response_with_delay
     time_constant, rms = criteria.fit_roll_mode(t, y)
     assert time_constant == pytest.approx(0.65, rel=1e-6) and rms < 1e-9
     assert criteria.roll_mode_level(time_constant) == 1
+
+
+@pytest.mark.parametrize("params", [(2.0, 1.2, 0.6, 1.5, 0.0833), (1.0, 0.5, 1.5, 3.0, 0.1031),
+                                    (3.0, 2.0, 0.2, 1.1, 0.2957), (1.0, 0.8, 1.0002, 2.0, 0.0217)])
+def test_the_equivalent_system_s_jacobian_is_its_derivative(params):
+    """The fit's closed-form Jacobian against central differences of the step response (delays between samples:
+    at a sample the response has a kink), underdamped, overdamped and near critical damping."""
+    from harness.assess.criteria import _loes_jacobian, _loes_step
+
+    t = np.arange(0.0, 10.0001, 0.01)
+    p = np.array(params)
+    jacobian = _loes_jacobian(p, t)
+    for k in range(5):
+        h = 1e-6 * max(abs(p[k]), 1e-3)
+        step = np.eye(5)[k] * h
+        central = (_loes_step(p + step, t) - _loes_step(p - step, t)) / (2 * h)
+        assert np.max(np.abs(jacobian[:, k] - central)) < 1e-6 * max(1.0, np.max(np.abs(central))), k
+
+
+def test_the_equivalent_system_fit_finds_what_scipy_s_finite_differences_find():
+    """The same minimum as least_squares with its own finite-difference Jacobian (the reference fit)."""
+    from scipy.optimize import least_squares
+
+    from harness.assess.criteria import _loes_step, fit_equivalent_system
+
+    t = np.arange(0.0, 10.0001, 0.01)
+    y = _loes_step([2.0, 1.2, 0.6, 1.5, 0.08], t) + 0.01 * np.sin(3 * t)
+    ours = fit_equivalent_system(t, y)
+    reference = least_squares(lambda p: _loes_step(p, t) - y, [4.0, 1.0, 0.7, 2.0, 0.05],
+                              bounds=([1e-3, 0.05, 0.05, 0.1, 0.0], [1e3, 20.0, 5.0, 20.0, 0.5]))
+    assert ours.rms_error == pytest.approx(np.sqrt(np.mean(reference.fun ** 2)), rel=1e-6)
+    found = (ours.gain, ours.t_theta2_s, ours.zeta, ours.omega_rad_s, ours.delay_s)
+    assert np.allclose(found, reference.x, rtol=1e-3)

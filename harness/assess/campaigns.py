@@ -30,6 +30,7 @@ from controllers.base import Controller
 from harness.plant.disturbance import add_true_disturbance
 from harness.errors import HarnessError
 from harness.parallel import cores, map_forked, shares
+from harness.plant.native import load_kernels
 from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, FlightPoint, parse_point
 from harness.results import Result, result_metrics
 from harness.runner import CASE_TIME_LIMIT_S, Group, simulate, simulate_groups
@@ -351,6 +352,7 @@ def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callab
         if progress is not None:
             progress(done, len(unique) + PHASES_AFTER_RUNS, _batch_label(batch))
 
+    load_kernels()  # once here rather than in every forked batch
     map_forked(lambda batch: _run_batch(batch, make_backend, seed), batches, on_answer=answered)
     runs.results = {key: runs.results[key] for key in unique}  # in the campaigns' order
     return runs

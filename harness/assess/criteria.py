@@ -240,9 +240,9 @@ class EquivalentSystem:
         return self.omega_rad_s**2 / n_alpha
 
 
-def _loes_step(params, t):
-    """Unit-step response of the LOES on the sample times t (from 0), in closed form:
-    the residues of K (s + a) / (s (s - p1) (s - p2)), a = 1 / T_theta2, delayed by tau."""
+def _loes_terms(params, t):
+    """The pieces of the LOES unit-step response on the sample times t (from 0): the residues of
+    K (s + a) / (s (s - p1) (s - p2)), a = 1 / T_theta2, and exp(p tau) after the delay tau."""
     gain, t_theta2, zeta, omega, delay = params
     a = 1.0 / t_theta2
     root = np.sqrt(complex(zeta * zeta - 1.0))
@@ -250,9 +250,43 @@ def _loes_step(params, t):
         root = 1e-6
     p1, p2 = omega * (-zeta + root), omega * (-zeta - root)
     tau = np.clip(t - delay, 0.0, None)
-    y = (gain * a / (omega * omega) + gain * (p1 + a) / (p1 * (p1 - p2)) * np.exp(p1 * tau)
-         + gain * (p2 + a) / (p2 * (p2 - p1)) * np.exp(p2 * tau))
-    return np.where(t >= delay, y.real, 0.0)
+    c0 = gain * a / (p1 * p2)
+    c1 = gain * (p1 + a) / (p1 * (p1 - p2))
+    c2 = gain * (p2 + a) / (p2 * (p2 - p1))
+    return a, root, p1, p2, tau, c0, c1, c2, np.exp(p1 * tau), np.exp(p2 * tau), t >= delay
+
+
+def _loes_step(params, t):
+    """Unit-step response of the LOES on the sample times t (from 0), in closed form."""
+    *_, c0, c1, c2, e1, e2, after = _loes_terms(params, t)
+    return np.where(after, (c0 + c1 * e1 + c2 * e2).real, 0.0)
+
+
+def _loes_jacobian(params, t):
+    """d(_loes_step)/d(gain, T_theta2, zeta, omega, delay), (len(t), 5), differentiated in closed form through
+    the residues and the poles; near critical damping (|sqrt(zeta^2 - 1)| < 1e-3, where d p / d zeta grows
+    as 1 / sqrt(zeta^2 - 1)) by central differences instead."""
+    gain, t_theta2, zeta, omega, delay = params
+    a, root, p1, p2, tau, c0, c1, c2, e1, e2, after = _loes_terms(params, t)
+    if abs(root) < 1e-3:
+        columns = []
+        for k, value in enumerate(params):
+            h = 1e-6 * max(abs(value), 1e-3)
+            up, down = np.array(params, float), np.array(params, float)
+            up[k], down[k] = value + h, value - h
+            columns.append((_loes_step(up, t) - _loes_step(down, t)) / (2 * h))
+        return np.column_stack(columns)
+    y = c0 + c1 * e1 + c2 * e2
+    d_a = gain / (p1 * p2) + gain / (p1 * (p1 - p2)) * e1 + gain / (p2 * (p2 - p1)) * e2
+    d_p1 = (-c0 / p1 + c1 * (1 / (p1 + a) - 1 / p1 - 1 / (p1 - p2)) * e1 + c1 * tau * e1
+            + c2 / (p2 - p1) * e2)
+    d_p2 = (-c0 / p2 + c2 * (1 / (p2 + a) - 1 / p2 - 1 / (p2 - p1)) * e2 + c2 * tau * e2
+            + c1 / (p1 - p2) * e1)
+    d_zeta = d_p1 * omega * (-1 + zeta / root) + d_p2 * omega * (-1 - zeta / root)
+    d_omega = (d_p1 * p1 + d_p2 * p2) / omega
+    d_delay = -(c1 * p1 * e1 + c2 * p2 * e2)
+    columns = (y / gain, -d_a / (t_theta2 * t_theta2), d_zeta, d_omega, d_delay)
+    return np.column_stack([np.where(after, column.real, 0.0) for column in columns])
 
 
 def _from_the_step(time_s, response, window_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -273,7 +307,7 @@ def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0) -> E
 
     start = np.array([4.0, 1.0, 0.7, 2.0, 0.05])
     lower, upper = [1e-3, 0.05, 0.05, 0.1, 0.0], [1e3, 20.0, 5.0, 20.0, 0.5]
-    solution = least_squares(residual, start, bounds=(lower, upper))
+    solution = least_squares(residual, start, jac=lambda p: _loes_jacobian(p, t), bounds=(lower, upper))
     gain, t_theta2, zeta, omega, delay = solution.x
     return EquivalentSystem(float(gain), float(t_theta2), float(zeta), float(omega), float(delay),
                             float(np.sqrt(np.mean(solution.fun**2))))

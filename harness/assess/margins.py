@@ -39,6 +39,7 @@ from harness.backend import Backend
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
 from harness.parallel import cores, map_forked, shares
+from harness.plant.native import load_kernels
 from harness.runner import Group, simulate_groups
 from harness.scenarios import scenario_by_name
 from harness.state import ControllerLike, Surfaces
@@ -176,6 +177,7 @@ def _trial_verdicts(jobs, make_backend: Callable[[], Backend]) -> list[list[str 
 
     groups = list(laws.values())
     n_cases = sum(len(job[1]) for job in jobs)
+    load_kernels()  # once here rather than in every forked share
     dealt = map_forked(run, shares(groups, cores() if n_cases >= SHARED_TRIALS else 1))
     by_law = [verdicts for share in dealt for verdicts in share]
     answers: list[list[str | None]] = [[] for _ in jobs]

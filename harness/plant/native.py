@@ -163,6 +163,17 @@ class NativeBackend(BackendBase):
         return view
 
 
+def load_kernels() -> None:
+    """Compile the plant's kernels, or read them from the cache, in this process: a process about to fork
+    children that fly the native plant does this once, so that each child has them (a child reading the
+    cache itself costs about 1.5 s)."""
+    from harness.flight_points import point_by_name
+
+    backend = NativeBackend()
+    backend.reset([point_by_name("cruise")])
+    backend.step(Surfaces(np.zeros(1), np.zeros(1), np.zeros(1)))
+
+
 def accelerations_at_trim(point: FlightPoint, equations: str = DEFAULT_EQUATIONS) -> dict[str, float]:
     """The native plant's body-axis accelerations at the reference condition of a point, surfaces at trim
     (zero by construction of the reference condition: what ``trim`` shows beside JSBSim's)."""

@@ -185,8 +185,8 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | Non
 
 
 def _preload(spec: SweepSpec) -> None:
-    """Import what a unit needs once, here, so that every forked child has it (a child importing them
-    anew costs about 0.3 s a unit)."""
+    """Import what a unit needs once, here, and load the native plant's kernels, so that every forked child
+    has them (a child importing them anew costs about 0.3 s a unit, reading the kernels 1.5 s)."""
     import controllers  # noqa: F401
     import harness.plant.native  # noqa: F401
     import harness.runner  # noqa: F401
@@ -196,6 +196,8 @@ def _preload(spec: SweepSpec) -> None:
         import harness.assess.report  # noqa: F401
     if "jsbsim" in spec.backends:
         import harness.jsbsim.backend  # noqa: F401
+    if "native" in spec.backends:
+        harness.plant.native.load_kernels()
 
 
 UNIT_GRACE_S = 30.0  # wall time a unit may take beyond its cases' own limits before its process is killed
