@@ -83,6 +83,20 @@ def test_assessment_on_jsbsim_lists_disagreements(tmp_path):
     assert "Where JSBSim and the native plant disagree" in (tmp_path / "report.md").read_text()
 
 
+@pytest.mark.slow
+@pytest.mark.jsbsim
+def test_a_claim_on_a_native_only_signal_says_so_on_jsbsim(tmp_path):
+    """The disturbance observer's claims need the true disturbance, which only the native plant knows: on JSBSim
+    the report is written and those claims say why they have no value."""
+    assert main(["assess", "--backend", "jsbsim", "--campaign", "do-disturbance", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    claims = pd.read_csv(tmp_path / "thesis_vs_ours.csv")
+    observer = claims[claims["claim"].str.contains("disturbance estimate")]
+    assert len(observer) == 4
+    assert (observer["reason"] == "no value: the true disturbance is known on the native plant only").all()
+    assert (tmp_path / "do-disturbance_disturbance_estimate_rad_s2.png").is_file()
+
+
 def _assert_no_undefined_pass(metrics: pd.DataFrame) -> None:
     """A Table 7.2 pass needs a steady state and every item evaluated (peak time: or no distinct peak)."""
     passed = metrics[metrics["t72_pass"].astype(bool)]

@@ -57,8 +57,9 @@ class _Table:
     def has(self, *campaigns: str) -> bool:
         return all(c in self.campaigns for c in campaigns)
 
-    def about(self, claim, section, thesis, ours, unit, tolerance=None, bound=None, reason=""):
-        """A claim with a value (compared within ``tolerance``) or a bound ('<' or '>')."""
+    def about(self, claim, section, thesis, ours, unit, tolerance=None, bound=None, reason="", why_missing=""):
+        """A claim with a value (compared within ``tolerance``) or a bound ('<' or '>'); ``why_missing`` says
+        why a value (NaN) could not be had, when it is not the want of a steady state."""
         missing = isinstance(ours, float) and np.isnan(ours)
         if bound is not None:
             kept = (ours < thesis if bound == "<" else ours > thesis) and not missing
@@ -71,8 +72,8 @@ class _Table:
         self.rows.append({"claim": claim, "thesis_section": section,
                           "thesis_value": f"{bound} {thesis:g}" if bound else thesis, "ours_value": ours,
                           "unit": unit, "difference": difference,
-                          "reason": "no value: the response has no steady state in the window" if missing and reason
-                          else reason})
+                          "reason": (why_missing or "no value: the response has no steady state in the window")
+                          if missing and reason else reason})
 
     def holds(self, claim, section, ours: bool, reason: str):
         """A qualitative claim read as a yes (1) or no (0) from the numbers."""
@@ -246,10 +247,12 @@ def _chapter_9(table: _Table, graded: pd.DataFrame, runs: CampaignRuns) -> None:
     if table.has("do-disturbance"):
         for point in FOUR_POINTS:
             data = _result(runs, "do-disturbance", "DO-SMC", point).data
-            error = data["disturbance_estimate_rad_s2"] - data["disturbance_true_rad_s2"]
+            known = "disturbance_true_rad_s2" in data  # the native plant's own (harness.plant.disturbance)
+            error = data["disturbance_estimate_rad_s2"] - data["disturbance_true_rad_s2"] if known else None
             table.about(f"DO-SMC at {point}: steady error of the disturbance estimate below 0.05", "9.5", 0.05,
-                        float(np.nanmax(np.abs(error.iloc[-500:]))), "rad/s^2", bound="<",
-                        reason="estimate error above 0.05")
+                        float(np.nanmax(np.abs(error.iloc[-500:]))) if known else float("nan"), "rad/s^2", bound="<",
+                        reason="estimate error above 0.05",
+                        why_missing="no value: the true disturbance is known on the native plant only")
     if table.has("do-smc-vs-smc"):
         for point in FOUR_POINTS:
             table.about(f"DO-SMC at {point}: steady-state error within 2 %", "9.5", 2.0,

@@ -80,7 +80,7 @@ def campaign_figure(name: str, runs: CampaignRuns, path: Path, signal_column: st
             d = runs.results[series.key()][series.points.index(point_name)].data
             label = series.label.split(" designed at ")[0] if campaign.small_multiples else series.label
             (line,) = ax.plot(d["time_s"], d[column] * scale, label=label, linewidth=1.2)
-            if truth_column:
+            if truth_column and truth_column in d:  # the true disturbance is the native plant's alone
                 ax.plot(d["time_s"], d[truth_column] * scale, ":", color=line.get_color(), label=f"{series.label} (true)")
         first = members[0]
         d = runs.results[first.key()][first.points.index(point_name)].data

@@ -68,7 +68,7 @@ def add_parsers(sub) -> None:
                              "printed); with --backend jsbsim, those of the native comparison")
     assess.add_argument("--no-margins", action="store_true",
                         help="leave out the stability margins at the four points: every thesis law's with the full "
-                             "assessment (about 17 s), an outside controller's with --controller (about 10 s); "
+                             "assessment (about 8 s), an outside controller's with --controller (about 10 s); "
                              "none with --campaign")
     assess.add_argument("--quiet", action="store_true", help="no progress bar")
     assess.set_defaults(func=cmd_assess)
