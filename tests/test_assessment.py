@@ -230,5 +230,16 @@ def test_the_lateral_laws_get_equivalent_roll_and_dutch_roll_modes():
     graded = grade(["ndi-lateral"], run_campaigns(["ndi-lateral"], lambda turbulent, seed: NativeBackend()))
     rolls, yaws = graded[graded["scenario"] == "p-step"], graded[graded["scenario"] == "r-step"]
     assert len(rolls) == len(yaws) == 4
-    assert rolls["roll_time_constant_s"].between(0.01, 3.0).all() and rolls["roll_mode_level"].isin([1, 2]).all()
-    assert (yaws["dutch_roll_zeta"] > 0).all() and yaws["dutch_roll_level"].between(1, 4).all()
+    assert rolls["roll_time_constant_s"].between(0.01, 3.0).all()
+    roll_notes = rolls["roll_fit_note"].fillna("").astype(str)
+    assert rolls.loc[roll_notes == "", "roll_mode_level"].isin([1, 2]).all()
+    assert rolls.loc[roll_notes != "", "roll_mode_level"].isna().all()
+    assert (rolls.loc[roll_notes != "", "roll_fit_rms"] > 0.05).all()
+    assert (yaws["dutch_roll_zeta"] > 0).all()
+    # a fit left on a bound grades nothing and says which (P and Tracking: the yaw rate's fit runs to zeta = 5)
+    notes = yaws["dutch_roll_fit_note"].fillna("").astype(str)
+    graded_yaws = yaws[notes == ""]
+    assert graded_yaws["dutch_roll_level"].between(1, 4).all() and len(graded_yaws) >= 1
+    assert yaws.loc[notes != "", "dutch_roll_level"].isna().all()
+    by_series = dict(zip(yaws["series"], notes))
+    assert by_series["P r"] == by_series["TRACKING r"] == "no valid equivalent system: zeta 5 at its bound"

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from harness.assess import criteria
+from harness.assess.equivalent_systems import fit_equivalent_system, fit_roll_mode
 from harness.assess.criteria import (
     cap_level,
     civil_requirements,
     delay_level,
     dropback,
     dutch_roll_level,
-    fit_equivalent_system,
     phugoid_level,
     roll_mode_level,
     short_period_damping_level,
@@ -174,7 +174,7 @@ def test_cstar_blend():
 def test_the_equivalent_roll_mode_fit_recovers_a_first_order_response_with_delay():
     t = np.arange(0.0, 10.0001, 0.01)
     y = np.where(t >= 0.12, 0.9 * (1.0 - np.exp(-(t - 0.12) / 0.65)), 0.0)  # K 0.9, T 0.65 s, delay 0.12 s
-    time_constant, rms = criteria.fit_roll_mode(t, y)
+    time_constant, rms = fit_roll_mode(t, y)
     assert time_constant == pytest.approx(0.65, rel=1e-6) and rms < 1e-9
     assert criteria.roll_mode_level(time_constant) == 1
 
@@ -184,7 +184,7 @@ def test_the_equivalent_roll_mode_fit_recovers_a_first_order_response_with_delay
 def test_the_equivalent_system_s_jacobian_is_its_derivative(params):
     """The fit's closed-form Jacobian against central differences of the step response (delays between samples:
     at a sample the response has a kink), underdamped, overdamped and near critical damping."""
-    from harness.assess.criteria import _loes_jacobian, _loes_step
+    from harness.assess.equivalent_systems import _loes_jacobian, _loes_step
 
     t = np.arange(0.0, 10.0001, 0.01)
     p = np.array(params)
@@ -200,7 +200,7 @@ def test_the_equivalent_system_fit_finds_what_scipy_s_finite_differences_find():
     """The same minimum as least_squares with its own finite-difference Jacobian (the reference fit)."""
     from scipy.optimize import least_squares
 
-    from harness.assess.criteria import _loes_step, fit_equivalent_system
+    from harness.assess.equivalent_systems import _loes_step
 
     t = np.arange(0.0, 10.0001, 0.01)
     y = _loes_step([2.0, 1.2, 0.6, 1.5, 0.08], t) + 0.01 * np.sin(3 * t)

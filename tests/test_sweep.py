@@ -209,7 +209,9 @@ def test_histories_are_stored_when_asked(tmp_path):
     histories = pd.concat([pd.read_parquet(p) for p in (tmp_path / "out" / "histories").glob("*.parquet")])
     assert set(histories["key"]) == set(results["key"])
     assert {"time_s", "q_rad_s", "elevator_rad", "theta_rad"} <= set(histories.columns)
-    assert results["short_period_level"].between(1, 4).all()
+    # a level wherever the equivalent system is valid (equivalent_systems.equivalent_system_validity), none
+    levels = results["short_period_level"]
+    assert (levels.between(1, 4) | levels.isna()).all() and levels.notna().mean() > 0.8
 
 
 def test_a_gain_grid_runs_in_one_unit_with_the_numbers_of_each_value_alone():

@@ -11,13 +11,14 @@
   Table 5.1 prints short-period damping minima that differ from the standard (Category C 0.5 / 0.35 / 0.25
   for Levels 1 / 2 / 3 where the standard has 0.35 / 0.25 / 0.15; Level 3 of A and B 0.1 for 0.15): the
   standard is what is graded, and the thesis's table is kept to list the grades it would change.
-- A low-order equivalent system q/q_c = K (s + 1/T_theta2) e^(-tau s) / (s^2 + 2 zeta omega s + omega^2)
-  fitted to a simulated pitch-rate step (time-domain least squares).
+- The levels of the low-order equivalent systems fitted to simulated responses (the fits, and when one is
+  valid enough to grade: harness.assess.equivalent_systems).
 - Gibson's dropback parameters from the attitude response to a pitch-rate pulse. No numeric boundary is
   graded: the tracking chart's edges are known only from course material (low confidence, see the notes).
 - C* (3.12) from a simulated time history. No numeric C* envelope was found; it is computed, not graded.
 
-Levels are 1, 2, 3, or 4 for "worse than Level 3".
+Levels are 1, 2, 3, or 4 for "worse than Level 3" (MIL-F-8785C has no Level 4: the report writes "worse than
+Level 3").
 """
 
 from __future__ import annotations
@@ -26,7 +27,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+
+from harness.assess.equivalent_systems import (  # noqa: F401  the fits, importable from here as before
+    EquivalentSystem, fit_equivalent_system, fit_roll_mode,
+)
 
 from harness.metrics import SETTLED_BAND, settling_time
 
@@ -223,108 +227,6 @@ def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -
     """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
     3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
     return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2
-
-
-@dataclass(frozen=True)
-class EquivalentSystem:
-    """q/q_c = K (s + 1/T_theta2) e^(-tau s) / (s^2 + 2 zeta omega s + omega^2), fitted."""
-
-    gain: float
-    t_theta2_s: float
-    zeta: float
-    omega_rad_s: float
-    delay_s: float
-    rms_error: float
-
-    def cap(self, n_alpha: float) -> float:
-        return self.omega_rad_s**2 / n_alpha
-
-
-def _loes_terms(params, t):
-    """The pieces of the LOES unit-step response on the sample times t (from 0): the residues of
-    K (s + a) / (s (s - p1) (s - p2)), a = 1 / T_theta2, and exp(p tau) after the delay tau."""
-    gain, t_theta2, zeta, omega, delay = params
-    a = 1.0 / t_theta2
-    root = np.sqrt(complex(zeta * zeta - 1.0))
-    if abs(root) < 1e-6:  # critically damped: step just off the double root
-        root = 1e-6
-    p1, p2 = omega * (-zeta + root), omega * (-zeta - root)
-    tau = np.clip(t - delay, 0.0, None)
-    c0 = gain * a / (p1 * p2)
-    c1 = gain * (p1 + a) / (p1 * (p1 - p2))
-    c2 = gain * (p2 + a) / (p2 * (p2 - p1))
-    return a, root, p1, p2, tau, c0, c1, c2, np.exp(p1 * tau), np.exp(p2 * tau), t >= delay
-
-
-def _loes_step(params, t):
-    """Unit-step response of the LOES on the sample times t (from 0), in closed form."""
-    *_, c0, c1, c2, e1, e2, after = _loes_terms(params, t)
-    return np.where(after, (c0 + c1 * e1 + c2 * e2).real, 0.0)
-
-
-def _loes_jacobian(params, t):
-    """d(_loes_step)/d(gain, T_theta2, zeta, omega, delay), (len(t), 5), differentiated in closed form through
-    the residues and the poles; near critical damping (|sqrt(zeta^2 - 1)| < 1e-3, where d p / d zeta grows
-    as 1 / sqrt(zeta^2 - 1)) by central differences instead."""
-    gain, t_theta2, zeta, omega, delay = params
-    a, root, p1, p2, tau, c0, c1, c2, e1, e2, after = _loes_terms(params, t)
-    if abs(root) < 1e-3:
-        columns = []
-        for k, value in enumerate(params):
-            h = 1e-6 * max(abs(value), 1e-3)
-            up, down = np.array(params, float), np.array(params, float)
-            up[k], down[k] = value + h, value - h
-            columns.append((_loes_step(up, t) - _loes_step(down, t)) / (2 * h))
-        return np.column_stack(columns)
-    y = c0 + c1 * e1 + c2 * e2
-    d_a = gain / (p1 * p2) + gain / (p1 * (p1 - p2)) * e1 + gain / (p2 * (p2 - p1)) * e2
-    d_p1 = (-c0 / p1 + c1 * (1 / (p1 + a) - 1 / p1 - 1 / (p1 - p2)) * e1 + c1 * tau * e1
-            + c2 / (p2 - p1) * e2)
-    d_p2 = (-c0 / p2 + c2 * (1 / (p2 + a) - 1 / p2 - 1 / (p2 - p1)) * e2 + c2 * tau * e2
-            + c1 / (p1 - p2) * e1)
-    d_zeta = d_p1 * omega * (-1 + zeta / root) + d_p2 * omega * (-1 - zeta / root)
-    d_omega = (d_p1 * p1 + d_p2 * p2) / omega
-    d_delay = -(c1 * p1 * e1 + c2 * p2 * e2)
-    columns = (y / gain, -d_a / (t_theta2 * t_theta2), d_zeta, d_omega, d_delay)
-    return np.column_stack([np.where(after, column.real, 0.0) for column in columns])
-
-
-def _from_the_step(time_s, response, window_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Time from the first sample, and the response, over the first ``window_s`` seconds: what a fit sees."""
-    t = np.asarray(time_s, float)
-    t = t - t[0]
-    keep = t <= window_s
-    return t[keep], np.asarray(response, float)[keep]
-
-
-def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0) -> EquivalentSystem:
-    """Least-squares fit of the LOES step response to a pitch-rate step normalised by its command
-    (starting at the step), over the first ``fit_window_s`` seconds."""
-    t, y = _from_the_step(time_s, q_normalised, fit_window_s)
-
-    def residual(p):
-        return _loes_step(p, t) - y
-
-    start = np.array([4.0, 1.0, 0.7, 2.0, 0.05])
-    lower, upper = [1e-3, 0.05, 0.05, 0.1, 0.0], [1e3, 20.0, 5.0, 20.0, 0.5]
-    solution = least_squares(residual, start, jac=lambda p: _loes_jacobian(p, t), bounds=(lower, upper))
-    gain, t_theta2, zeta, omega, delay = solution.x
-    return EquivalentSystem(float(gain), float(t_theta2), float(zeta), float(omega), float(delay),
-                            float(np.sqrt(np.mean(solution.fun**2))))
-
-
-def fit_roll_mode(time_s, p_normalised, fit_window_s: float = 10.0) -> tuple[float, float]:
-    """The equivalent roll mode of a roll-rate step normalised by its command (from the step): a first-order
-    K (1 - exp(-(t - tau) / T)) after a delay tau, least squares over the first ``fit_window_s``; returns
-    (T in s, rms error)."""
-    t, y = _from_the_step(time_s, p_normalised, fit_window_s)
-
-    def residual(params):
-        gain, time_constant, delay = params
-        return np.where(t >= delay, gain * (1.0 - np.exp(-np.clip(t - delay, 0.0, None) / time_constant)), 0.0) - y
-
-    solution = least_squares(residual, [1.0, 0.5, 0.05], bounds=([1e-3, 0.01, 0.0], [1e3, 30.0, 0.5]))
-    return float(solution.x[1]), float(np.sqrt(np.mean(solution.fun**2)))
 
 
 def delay_level(delay_s: float) -> int:

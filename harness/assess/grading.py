@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from harness.assess import criteria
+from harness.assess import criteria, equivalent_systems
 from harness.assess.campaigns import (
     APPENDIX_C_POINTS,
     CAMPAIGNS,
@@ -106,28 +106,39 @@ def _equivalent_system(series, point, point_name, data, inside, amplitude, signa
     if not np.all(np.isfinite(y)) or len(time_s) < 100:
         return {}
     if series.scenario == "p-step":
-        time_constant, rms = criteria.fit_roll_mode(time_s, y)
-        return {"roll_time_constant_s": time_constant, "roll_fit_rms": rms,
-                "roll_mode_level": criteria.roll_mode_level(time_constant)}
-    fit = criteria.fit_equivalent_system(time_s, y)
+        time_constant, rms = equivalent_systems.fit_roll_mode(time_s, y)
+        invalid = ("" if rms <= equivalent_systems.LOES_MAX_RMS else
+                   f"no valid roll mode: mismatch rms {rms:.3g} of the command > {equivalent_systems.LOES_MAX_RMS:g}")
+        return {"roll_time_constant_s": time_constant, "roll_fit_rms": rms, "roll_fit_note": invalid,
+                "roll_mode_level": None if invalid else criteria.roll_mode_level(time_constant)}
+    fit = equivalent_systems.fit_equivalent_system(time_s, y)
+    invalid = equivalent_systems.equivalent_system_validity(fit)
     return {"dutch_roll_zeta": fit.zeta, "dutch_roll_omega_rad_s": fit.omega_rad_s, "dutch_roll_fit_rms": fit.rms_error,
-            "dutch_roll_level": criteria.dutch_roll_level(fit.zeta, fit.omega_rad_s, flight_phase_category(point_name))}
+            "dutch_roll_level": None if invalid else criteria.dutch_roll_level(fit.zeta, fit.omega_rad_s,
+                                                                                flight_phase_category(point_name)),
+            "dutch_roll_fit_note": invalid}
 
 
 def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, point_name: str) -> dict:
-    """LOES fit of a pitch-rate step (from its start) and its MIL-F-8785C short-period level (and the level
-    the thesis's Table 5.1 damping minima would give)."""
+    """LOES fit of a pitch-rate step (from its start), 1/T_theta2 held at the airframe's -Zw / (1 - Zwdot) at the
+    point, and its MIL-F-8785C short-period level (and the level the thesis's Table 5.1 damping minima would
+    give); no level where the fit is not valid (equivalent_systems.equivalent_system_validity, in ``loes_note``)."""
     y = (q_rad_s - q_rad_s[0]) / amplitude_rad_s
     if not np.all(np.isfinite(y)) or len(time_s) < 100:
         return {}
-    fit = criteria.fit_equivalent_system(time_s, y)
+    derivatives = default_schedule().lookup_named(point.mach, point.altitude_ft)
+    inverse_t_theta2 = -derivatives["Zw"] / (1.0 - derivatives["Zwdot"])
+    fit = equivalent_systems.fit_equivalent_system(time_s, y, inverse_t_theta2_1_s=inverse_t_theta2)
     n_alpha = n_alpha_at(point)
     category = flight_phase_category(point_name)
+    invalid = equivalent_systems.equivalent_system_validity(fit)
+    levels = {"short_period_level": None, "short_period_level_thesis_table_5_1": None} if invalid else {
+        "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category),
+        "short_period_level_thesis_table_5_1": criteria.short_period_level(
+            fit.zeta, fit.omega_rad_s, n_alpha, category, "thesis-table-5.1")}
     return {"loes_zeta": fit.zeta, "loes_omega_rad_s": fit.omega_rad_s, "loes_delay_s": fit.delay_s,
-            "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error, "category": category,
-            "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category),
-            "short_period_level_thesis_table_5_1": criteria.short_period_level(
-                fit.zeta, fit.omega_rad_s, n_alpha, category, "thesis-table-5.1")}
+            "loes_t_theta2_s": fit.t_theta2_s, "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error,
+            "loes_note": invalid, "category": category, **levels}
 
 
 def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:

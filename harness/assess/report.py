@@ -38,7 +38,8 @@ SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's point
                   "it sets), each cell its verdicts over the campaign's graded window (Table 7.2 against the steady "
                   "state, steady-state error |e| <= 2 % against the demand, the civil requirements of 7.5, the "
                   "MIL-F-8785C short-period level) and its rise time, overshoot and steady-state error against the "
-                  "demand (OS overshoot, SSE steady-state error; L1-L4 the level, 4 worse than Level 3). Green: "
+                  "demand (OS overshoot, SSE steady-state error; L1-L3 the level, L>3 worse than Level 3, no LOES: "
+                  "no valid equivalent system to grade, metrics.csv's loes_note says why). Green: "
                   "every verdict passes at Level 1; red: the run failed or Table 7.2 fails; amber: otherwise (hover "
                   "a cell for the reasons). scorecard.csv holds the same, one row per cell.")
 

@@ -79,6 +79,11 @@ def _level(value) -> int | None:
     return None if value is None or (isinstance(value, float) and math.isnan(value)) else int(value)
 
 
+def level_text(level: int) -> str:
+    """A MIL-F-8785C level as the standard has it: it defines Levels 1-3 only."""
+    return "worse than Level 3" if level > 3 else f"Level {level}"
+
+
 def _grade(cell: dict) -> str:
     if cell["status"] != "ok" or not cell["t72_pass"]:
         return "fail"
@@ -98,8 +103,11 @@ def verdict_lines(card: pd.DataFrame) -> dict[str, str]:
             what = [label for column, label in VERDICTS if not row[column]]
             if row["status"] != "ok":
                 what.insert(0, row["status"])
-            if row["short_period_level"] not in (1, None):
-                what.append(f"Level {row['short_period_level']}")
+            level = _level(row["short_period_level"])
+            if level is None:
+                what.append("no valid equivalent system")
+            elif level != 1:
+                what.append(level_text(level))
             missed.setdefault(", ".join(what) or "level not graded", []).append(row["point"])
         text = f"meets every verdict at {', '.join(passing)}" if passing else "meets every verdict at no point"
         if missed:
@@ -118,8 +126,8 @@ def _figures(row) -> str:
 
 def _verdicts(row) -> str:
     marks = [f"{SHORT[column]} {'✓' if row[column] else '✗'}" for column, _ in VERDICTS]
-    level = row["short_period_level"]
-    return " ".join([*marks, f"L{level}" if level is not None else "L-"])
+    level = _level(row["short_period_level"])
+    return " ".join([*marks, "no LOES" if level is None else ("L>3" if level > 3 else f"L{level}")])
 
 
 def scorecard_table(card: pd.DataFrame) -> pd.DataFrame:
