@@ -12,14 +12,18 @@ Against the demand (the tracking metrics, ``METRIC_KEYS``):
 - rise time: from the first 10% crossing to the first 90% crossing;
 - peak time and overshoot: time and excess of the maximum above the demand (no overshoot: peak time None, overshoot 0);
 - settling time (band 5% or 2% of the demand): time after which |y - 1| stays within the band to the end of the window;
-- steady-state error: (1 - y) at the end of the window, in % of the demand;
+- steady-state error: (1 - y_final) in % of the demand, y_final the mean of y over the last tenth of the window
+  (``FINAL_FRACTION``: a chattering response's last sample is wherever its chatter happens to be);
+- chatter: over the last quarter of the window, y less its straight-line trend; its peak-to-peak in % of the
+  demand (``chatter_pp_pct``) and its frequency from the trend crossings (``chatter_hz``, None with fewer than three);
 - control activity: mean |surface rate| over the window in % of the rate limit.
 
 Against the response's own steady-state value (``STEADY_STATE_KEYS``, the definitions printed in the
-thesis's Table 7.2, and python-control's ``step_info`` convention: the final value is the last sample):
-- steady state: the response has one when it stays within +-5 % of its final value over the last
-  quarter of the window and the final value has the demand's sign (``settled``); ``final_value_ratio``
-  is that final value over the demand. Without one, every metric of this family is None;
+thesis's Table 7.2; python-control's ``step_info`` takes the last sample for the final value, which a
+chattering response makes a matter of chance):
+- steady state: the response has one when it stays within +-5 % of its final value (the mean over the last
+  tenth of the window, as above) over the last quarter of the window and the final value has the demand's
+  sign (``settled``); ``final_value_ratio`` is that final value over the demand. Without one, every metric of this family is None;
 - delay, rise, overshoot and 5 % settling as above, with the final value in place of the demand;
 - peak time: the time of the maximum when it exceeds the final value by more than the 5 % band; a smaller
   excess stays inside the band in which Table 7.2 calls the response settled, so there is no distinct
@@ -41,6 +45,8 @@ METRIC_KEYS = (
     "overshoot_pct",
     "steady_state_error_pct",
     "control_activity_pct",
+    "chatter_pp_pct",
+    "chatter_hz",
 )
 STEADY_STATE_KEYS = (
     "settled",
@@ -54,6 +60,7 @@ STEADY_STATE_KEYS = (
 ALL_METRIC_KEYS = METRIC_KEYS + STEADY_STATE_KEYS
 SETTLED_BAND = 0.05  # the steady-state test: within 5 % of the final value ...
 SETTLED_FRACTION = 0.25  # ... over the last quarter of the window
+FINAL_FRACTION = 0.1  # the final value: the mean over the last tenth of the window
 
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:
@@ -96,15 +103,40 @@ def settling_time(t, y, band: float) -> float | None:
     return float(t[k] + (level - y[k]) / (y[k + 1] - y[k]) * (t[k + 1] - t[k]))
 
 
+def final_mean(y) -> float:
+    """The mean of y over the last FINAL_FRACTION of its (evenly spaced) samples."""
+    n = max(1, int(round(FINAL_FRACTION * len(y))))
+    return float(np.mean(y[-n:]))
+
+
 def steady_state_error_pct(y) -> float:
-    return (1.0 - float(y[-1])) * 100.0
+    return (1.0 - final_mean(y)) * 100.0
+
+
+def chatter(t, y) -> tuple[float, float | None]:
+    """Peak-to-peak (% of the demand) and frequency (Hz) of y about its straight-line trend over the last
+    SETTLED_FRACTION of the window; the frequency from the trend crossings, counted with a hysteresis of a
+    tenth of the half peak-to-peak (None with fewer than three)."""
+    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
+    tt, yy = t[last], y[last]
+    if len(tt) < 3:
+        return 0.0, None
+    slope, intercept = np.polyfit(tt - tt[0], yy, 1)
+    residual = yy - (intercept + slope * (tt - tt[0]))
+    outside = np.abs(residual) > 0.05 * float(np.ptp(residual))
+    side, when = np.sign(residual[outside]), tt[outside]
+    changes = np.nonzero(np.diff(side))[0]
+    # half a period between successive crossings: (crossings - 1) half-periods from the first to the last
+    frequency = ((len(changes) - 1) / (2.0 * (when[changes[-1] + 1] - when[changes[0] + 1]))
+                 if len(changes) >= 3 else None)
+    return float(np.ptp(residual)) * 100.0, frequency
 
 
 def final_value(t, y) -> float | None:
     """The response's steady-state value (in units of the demand), or None if it has none: it must stay
-    within SETTLED_BAND of its last sample over the last SETTLED_FRACTION of the window, and the last
-    sample must have the demand's sign."""
-    y_final = float(y[-1])
+    within SETTLED_BAND of its final mean (final_mean) over the last SETTLED_FRACTION of the window, and
+    that mean must have the demand's sign."""
+    y_final = final_mean(y)
     if not y_final > 0.0:
         return None
     last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
@@ -169,6 +201,7 @@ def step_metrics(
         steady_state_error_pct=steady_state_error_pct(y),
         **steady_state_metrics(t, y),
     )
+    metrics["chatter_pp_pct"], metrics["chatter_hz"] = chatter(t, y)
     if surface_rad is not None and rate_limit_rad_s:
         metrics["control_activity_pct"] = control_activity_pct(t, surface_rad[inside], rate_limit_rad_s)
     return {k: (v if v is None or isinstance(v, bool) or math.isfinite(v) else None) for k, v in metrics.items()}

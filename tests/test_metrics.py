@@ -62,7 +62,11 @@ def test_overdamped_response_has_no_peak():
     assert m["peak_time_s"] is None and m["overshoot_pct"] == 0.0
     assert m["rise_time_s"] == pytest.approx(2.0 * math.log(9), abs=1e-3)
     assert m["settling_time_5pct_s"] == pytest.approx(2.0 * math.log(20), abs=1e-3)
-    assert m["steady_state_error_pct"] == pytest.approx(100 * math.exp(-15), abs=1e-9)
+    # the error of the final value, the mean over the last tenth of the window: (1 / 3 s) of the integral of
+    # exp(-t / 2) from 27 to 30 s, to the half-sample offset of the samples' mean
+    assert m["steady_state_error_pct"] == pytest.approx(100 * 2.0 / 3.0 * (math.exp(-13.5) - math.exp(-15.0)), rel=5e-3)
+    # a smooth decay does not chatter: what is left about the trend is its curvature, 6e-4 % of the demand
+    assert m["chatter_pp_pct"] < 1e-2
 
 
 def test_response_that_never_settles():
@@ -142,7 +146,8 @@ def test_a_response_settled_off_the_demand_is_graded_against_its_own_steady_stat
     assert m["settled"] is True and m["final_value_ratio"] == pytest.approx(0.5, rel=1e-6)
     assert m["rise_time_ss_s"] == pytest.approx(1.5 * math.log(9.0), abs=1e-3)
     assert m["delay_time_ss_s"] == pytest.approx(1.5 * math.log(2.0), abs=1e-3)
-    assert m["peak_time_ss_s"] is None and m["overshoot_ss_pct"] == 0.0
+    # still rising by 5e-9 of the demand over the last tenth: past its final mean by that, no distinct peak
+    assert m["peak_time_ss_s"] is None and m["overshoot_ss_pct"] == pytest.approx(0.0, abs=1e-5)
 
 
 @pytest.mark.parametrize("y_of_t", [
@@ -162,3 +167,15 @@ def test_a_run_that_stopped_before_the_step_has_no_metrics():
     t = np.arange(0.0, 0.5, 0.01)
     m = step_metrics(t, np.zeros_like(t), np.zeros_like(t), (1.0, 30.0))
     assert all(v is None for v in m.values())
+
+
+def test_chatter_is_measured_about_the_trend_and_the_final_value_is_a_mean():
+    """A response converged to 0.98 of the demand with a 3 Hz, +-4 % chatter on it: the final value is the
+    mean (0.98, a 2 % error whatever sample the window ends on), the chatter 8 % peak to peak at 3 Hz."""
+    t = np.arange(0.0, 10.0001, 0.01)
+    y = 0.98 * (1 - np.exp(-t / 0.3)) + 0.04 * np.sin(2 * np.pi * 3.0 * t)
+    m = step_metrics(t, y, np.ones_like(t), (0.0, 10.0))
+    assert m["steady_state_error_pct"] == pytest.approx(2.0, abs=0.05)
+    assert m["chatter_pp_pct"] == pytest.approx(8.0, rel=0.02)
+    assert m["chatter_hz"] == pytest.approx(3.0, rel=0.05)
+

@@ -32,7 +32,7 @@ from harness.assess.equivalent_systems import (  # noqa: F401  the fits, importa
     EquivalentSystem, fit_equivalent_system, fit_roll_mode,
 )
 
-from harness.metrics import SETTLED_BAND, settling_time
+from harness.metrics import SETTLED_BAND, chatter, settling_time
 
 CATEGORIES = ("A", "B", "C")
 WORSE_THAN_LEVEL_3 = 4
@@ -98,15 +98,27 @@ def table_7_2(metrics: dict) -> Verdict:
     return Verdict(items, tuple(reasons))
 
 
+def chatter_beyond(chatter_pp_pct, band_pct: float) -> str:
+    """Why a response chattering by ``chatter_pp_pct`` (peak to peak, % of the demand) does not stay within
+    +-``band_pct``: "" when its half-amplitude fits inside the band."""
+    if chatter_pp_pct is None or chatter_pp_pct / 2.0 <= band_pct:
+        return ""
+    return f"chatters +-{chatter_pp_pct / 2.0:.3g} % about its trend, beyond the +-{band_pct:g} % band"
+
+
 def steady_state_error(metrics: dict) -> Verdict:
     """|steady-state error| against the demand within STEADY_STATE_ERROR_LIMIT_PCT (thesis 9.5, 9.6.1), in a
-    window where the response has a steady state."""
+    window where the response has a steady state, and its chatter within that band too."""
     error = metrics.get("steady_state_error_pct")
     if not metrics.get("settled") or error is None:
         return Verdict({"steady_state_error": False}, ("no steady state in the window",))
-    ok = abs(error) <= STEADY_STATE_ERROR_LIMIT_PCT
-    return Verdict({"steady_state_error": ok},
-                   () if ok else (f"|steady-state error| {abs(error):.3g} % > {STEADY_STATE_ERROR_LIMIT_PCT:g} %",))
+    reasons = []
+    if abs(error) > STEADY_STATE_ERROR_LIMIT_PCT:
+        reasons.append(f"|steady-state error| {abs(error):.3g} % > {STEADY_STATE_ERROR_LIMIT_PCT:g} %")
+    chattering = chatter_beyond(metrics.get("chatter_pp_pct"), STEADY_STATE_ERROR_LIMIT_PCT)
+    if chattering:
+        reasons.append(chattering)
+    return Verdict({"steady_state_error": not reasons}, tuple(reasons))
 
 
 def civil_requirements(time_s, response, command_amplitude, altitude_ft: float, rise_time_s, overshoot_pct,
@@ -116,7 +128,9 @@ def civil_requirements(time_s, response, command_amplitude, altitude_ft: float, 
     moderate turbulence). A response that never rises to 90 % of the demand or never settles fails."""
     y = (np.asarray(response) - response[0]) / command_amplitude
     t = np.asarray(time_s) - time_s[0]
-    settle = settling_time(t, y, 0.01)
+    # a response chattering beyond the 1 % band has not settled in it, wherever its last sample falls
+    chattering = chatter_beyond(chatter(t, y)[0], 1.0)
+    settle = None if chattering else settling_time(t, y, 0.01)
     overshoot_limit = CIVIL_OVERSHOOT_PCT["above_305_m" if altitude_ft > CIVIL_ALTITUDE_SPLIT_FT else "below_305_m"]
     items = {
         "rise_time": rise_time_s is not None and rise_time_s < CIVIL_RISE_TIME_S,
@@ -127,7 +141,8 @@ def civil_requirements(time_s, response, command_amplitude, altitude_ft: float, 
     if not items["rise_time"]:
         reasons.append("never rises to 90 % of the demand" if rise_time_s is None else f"rise {rise_time_s:.3g} s")
     if not items["settling_time_1pct"]:
-        reasons.append("never settles within 1 % of the demand" if settle is None else f"1 % settling {settle:.3g} s")
+        reasons.append(chattering or ("never settles within 1 % of the demand" if settle is None
+                                      else f"1 % settling {settle:.3g} s"))
     if not items["overshoot"]:
         reasons.append(f"overshoot {overshoot_pct:.3g} % >= {overshoot_limit:g} %")
     if control_activity_pct is not None:
