@@ -171,7 +171,7 @@ def level_legend(ax, **options):
 def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str], path: Path) -> Path:
     """CAP against short-period damping with MIL-F-8785C's Level 1, 2, 3 regions of ``category`` (Class III)
     shaded, and every scorecard series at ``points`` as a marker (one marker per series, the point's initial
-    beside it). The regions are the graded criteria themselves (criteria.short_period_level) evaluated on the
+    beside it; a series without a valid equivalent system there is left out). The regions are the graded criteria themselves (criteria.short_period_level) evaluated on the
     chart's grid, at the first point's n/alpha where the category sets floors on n/alpha and omega_sp."""
     import matplotlib
 
@@ -186,7 +186,8 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     levels = np.vectorize(lambda z, c: criteria.short_period_level(z, math.sqrt(c * n_alpha), n_alpha, category))(zeta, cap)
     fig, ax = plt.subplots(figsize=(11, 6.5))
     ax.pcolormesh(zeta, cap, levels, shading="auto", **level_colours())
-    shown = card[card["point"].isin(points) & card["loes_zeta"].notna()]
+    # a fit that grades nothing (no valid equivalent system) is not drawn as a grade
+    shown = card[card["point"].isin(points) & card["loes_zeta"].notna() & card["short_period_level"].notna()]
     markers = "osD^v<>pPX*h"
     for i, (name, rows) in enumerate(shown.groupby("series", sort=False)):
         ax.plot(rows["loes_zeta"], rows["loes_cap_1_s2"], markers[i % len(markers)], markersize=7,
