@@ -63,3 +63,20 @@ def test_substeps_are_refused_outside_one_to_the_limit():
     for bad in (0, 2.5, 1000):
         with pytest.raises(HarnessError, match="Substeps .* is not accepted; use a whole number from 1 to"):
             NativeBackend(substeps=bad)
+
+
+@pytest.mark.slow
+def test_no_verdict_moves_when_the_plant_is_integrated_at_half_the_step():
+    """The thesis's best designs and its SMC variants at the four points, graded with the plant at one and at two
+    RK4 steps per 0.01 s sample: the same verdicts and levels everywhere."""
+    from harness.assess.campaigns import backend_factory, run_campaigns
+    from harness.assess.grading import grade
+
+    names = ["best-of-each", "smc-four-points", "smc-gain-points"]
+    verdicts = ["t72_pass", "sse_pass", "civil_pass", "short_period_level"]
+    graded = [grade(names, run_campaigns(names, backend_factory("native", substeps=n)))
+              for n in (1, 2)]
+    key = ["campaign", "series", "point"]
+    one, two = (g.set_index(key)[verdicts].astype(str) for g in graded)
+    assert len(one) == len(two) >= 30
+    assert one.equals(two.loc[one.index])

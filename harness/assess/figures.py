@@ -171,8 +171,9 @@ def level_legend(ax, **options):
 def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str], path: Path) -> Path:
     """CAP against short-period damping with MIL-F-8785C's Level 1, 2, 3 regions of ``category`` (Class III)
     shaded, and every scorecard series at ``points`` as a marker (one marker per series, the point's initial
-    beside it; a series without a valid equivalent system there is left out). The regions are the graded criteria themselves (criteria.short_period_level) evaluated on the
-    chart's grid, at the first point's n/alpha where the category sets floors on n/alpha and omega_sp."""
+    beside it; a series without a valid equivalent system there is left out). The regions are the graded
+    criteria themselves (criteria.short_period_level) evaluated on the chart's grid, at the first point's
+    n/alpha where the category sets floors on n/alpha and omega_sp."""
     import matplotlib
 
     matplotlib.use("Agg")

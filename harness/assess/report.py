@@ -34,6 +34,10 @@ from harness.assess.grading import (
 )
 
 
+SPIRAL_TEXT = ("Spiral: MIL-F-8785C (5 November 1980) Table VIII, minimum time to double the bank angle 12 / 8 / 4 s "
+               "for Levels 1 / 2 / 3 in Categories A and C, 20 / 8 / 4 s in Category B. MIL-F-8785B, which textbooks "
+               "often reproduce, gives 20 / 12 / 4 s by aircraft class instead: a reader comparing will see the "
+               "difference at Level 2.")
 SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's points (a controller with the parameters "
                   "it sets), each cell its verdicts over the campaign's graded window (Table 7.2 against the steady "
                   "state, steady-state error |e| <= 2 % against the demand, the civil requirements of 7.5, the "
@@ -209,8 +213,9 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
           "## Summary", "", markdown_table(summary), "",
           "## Short-period level (1-4) per controller and point", "",
           "From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
-          "Category C at approach, B elsewhere; 4 = worse than Level 3).", "", markdown_table(levels, index=True), "",
-          "## The bare aircraft's levels (MIL-F-8785C Class III)", "", markdown_table(bare), "",
+          "Category C at approach, B elsewhere; 4 = worse than Level 3; empty: no valid equivalent system).", "",
+          markdown_table(levels, index=True), "",
+          "## The bare aircraft's levels (MIL-F-8785C Class III)", "", markdown_table(bare), "", SPIRAL_TEXT, "",
           "Dropback (`q_m_over_q_s`, `db_over_q_s_s`, from the pulse runs) and C* are computed, not graded: "
           "no boundary with a primary source was found (harness/criteria.py).", "",
           "## The thesis's claims against ours", "", markdown_table(claims), ""]
@@ -220,8 +225,10 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
             "<h2>Summary</h2>", html_table(summary),
             "<h2>Short-period level (1-4) per controller and point</h2>",
             "<p>From a low-order equivalent system fitted to each q-step (damping and CAP, MIL-F-8785C Class III; "
-            "Category C at approach, B elsewhere; 4 = worse than Level 3).</p>", html_table(levels, index=True),
+            "Category C at approach, B elsewhere; 4 = worse than Level 3; empty: no valid equivalent system).</p>",
+            html_table(levels, index=True),
             "<h2>The bare aircraft's levels (MIL-F-8785C Class III)</h2>", html_table(bare),
+            f"<p>{html.escape(SPIRAL_TEXT)}</p>",
             "<p>Dropback and C* are computed, not graded: no boundary with a primary source was found.</p>",
             "<h2>The thesis's claims against ours</h2>", html_table(claims)]
     if margins is not None:
