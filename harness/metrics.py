@@ -22,8 +22,10 @@ Against the response's own steady-state value (``STEADY_STATE_KEYS``, the defini
 thesis's Table 7.2; python-control's ``step_info`` takes the last sample for the final value, which a
 chattering response makes a matter of chance):
 - steady state: the response has one when it stays within +-5 % of its final value (the mean over the last
-  tenth of the window, as above) over the last quarter of the window and the final value has the demand's
-  sign (``settled``); ``final_value_ratio`` is that final value over the demand. Without one, every metric of this family is None;
+  tenth of the window, as above) over the last quarter of the window, is not still moving (``still_moving``:
+  its mean slope over that quarter would carry it across the whole 5 % band within one more window length)
+  and the final value has the demand's sign (``settled``); ``final_value_ratio`` is that final value over the
+  demand. Without one, every metric of this family is None;
 - delay, rise, overshoot and 5 % settling as above, with the final value in place of the demand;
 - peak time: the time of the maximum when it exceeds the final value by more than the 5 % band; a smaller
   excess stays inside the band in which Table 7.2 calls the response settled, so there is no distinct
@@ -50,6 +52,7 @@ METRIC_KEYS = (
 )
 STEADY_STATE_KEYS = (
     "settled",
+    "still_moving",
     "final_value_ratio",
     "delay_time_ss_s",
     "rise_time_ss_s",
@@ -132,12 +135,23 @@ def chatter(t, y) -> tuple[float, float | None]:
     return float(np.ptp(residual)) * 100.0, frequency
 
 
+def still_moving(t, y) -> bool:
+    """Whether y is still moving at the end of the window: its mean slope over the last SETTLED_FRACTION
+    (a straight-line fit) would carry it through the whole SETTLED_BAND of its final value within one more
+    window length, |slope| * window > SETTLED_BAND * |y_final|."""
+    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
+    if last.sum() < 3:
+        return False
+    slope = np.polyfit(t[last] - t[last][0], y[last], 1)[0]
+    return bool(abs(slope) * (t[-1] - t[0]) > SETTLED_BAND * abs(final_mean(y)))
+
+
 def final_value(t, y) -> float | None:
     """The response's steady-state value (in units of the demand), or None if it has none: it must stay
-    within SETTLED_BAND of its final mean (final_mean) over the last SETTLED_FRACTION of the window, and
-    that mean must have the demand's sign."""
+    within SETTLED_BAND of its final mean (final_mean) over the last SETTLED_FRACTION of the window, not be
+    still moving (still_moving), and that mean must have the demand's sign."""
     y_final = final_mean(y)
-    if not y_final > 0.0:
+    if not y_final > 0.0 or still_moving(t, y):
         return None
     last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
     return y_final if np.all(np.abs(y[last] - y_final) <= SETTLED_BAND * y_final) else None
@@ -148,6 +162,7 @@ def steady_state_metrics(t, y) -> dict[str, float | bool | None]:
     metrics: dict[str, float | bool | None] = dict.fromkeys(STEADY_STATE_KEYS)
     y_final = final_value(t, y)
     metrics["settled"] = y_final is not None
+    metrics["still_moving"] = still_moving(t, y)
     if y_final is None:
         return metrics
     z = y / y_final

@@ -66,7 +66,7 @@ def test_a_response_drifting_off_its_command_fails_table_7_2():
     assert m["rise_time_s"] is not None and m["settled"] is False
     verdict = table_7_2(m)
     assert not verdict.passed and not any(verdict.items.values())
-    assert verdict.reason == "no steady state in the window"
+    assert verdict.reason == "no steady state in the window: still moving at its end"
     assert not criteria.steady_state_error(m).passed
 
 

@@ -179,3 +179,14 @@ def test_chatter_is_measured_about_the_trend_and_the_final_value_is_a_mean():
     assert m["chatter_pp_pct"] == pytest.approx(8.0, rel=0.02)
     assert m["chatter_hz"] == pytest.approx(3.0, rel=0.05)
 
+
+def test_a_response_still_moving_has_no_steady_state_whatever_the_5_percent_band_says():
+    """y = 1 - 0.2 exp(-t / 20) over 10 s: over the last quarter it moves by 1.6 % of the demand, inside the 5 %
+    band, but at 0.6 %/s it would cross the whole band of its final value (0.88) within one more 10 s window."""
+    t = np.arange(0.0, 10.0001, 0.01)
+    y = 1 - 0.2 * np.exp(-t / 20.0)
+    m = step_metrics(t, y - y[0], np.ones_like(t), (0.0, 10.0))
+    assert m["still_moving"] is True and m["settled"] is False
+    settled = step_metrics(t, 1 - np.exp(-t / 0.5), np.ones_like(t), (0.0, 10.0))
+    assert settled["still_moving"] is False and settled["settled"] is True
+

@@ -73,6 +73,13 @@ class Verdict:
         return "; ".join(self.reasons)
 
 
+def no_steady_state(metrics: dict) -> str:
+    """Why a response has no steady state to grade against (harness.metrics.final_value)."""
+    if metrics.get("still_moving"):
+        return "no steady state in the window: still moving at its end"
+    return "no steady state in the window"
+
+
 def table_7_2(metrics: dict) -> Verdict:
     """Thesis Table 7.2 on the steady-state-relative metrics: every item must be evaluated and met.
 
@@ -82,7 +89,7 @@ def table_7_2(metrics: dict) -> Verdict:
     harness.metrics): it has no peak to arrive late, and meets the limit.
     """
     if not metrics.get("settled"):
-        return Verdict(dict.fromkeys(TABLE_7_2_LIMITS, False), ("no steady state in the window",))
+        return Verdict(dict.fromkeys(TABLE_7_2_LIMITS, False), (no_steady_state(metrics),))
     items, reasons = {}, []
     for key, limit in TABLE_7_2_LIMITS.items():
         value = metrics.get(key)
@@ -111,7 +118,7 @@ def steady_state_error(metrics: dict) -> Verdict:
     window where the response has a steady state, and its chatter within that band too."""
     error = metrics.get("steady_state_error_pct")
     if not metrics.get("settled") or error is None:
-        return Verdict({"steady_state_error": False}, ("no steady state in the window",))
+        return Verdict({"steady_state_error": False}, (no_steady_state(metrics),))
     reasons = []
     if abs(error) > STEADY_STATE_ERROR_LIMIT_PCT:
         reasons.append(f"|steady-state error| {abs(error):.3g} % > {STEADY_STATE_ERROR_LIMIT_PCT:g} %")
