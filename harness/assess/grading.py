@@ -81,10 +81,16 @@ def _graded_row(row: dict, case) -> dict:
     full_run = scenario.metric_window_s(duration)
     if scenario.shape == "step" and window != full_run:
         long = result_metrics(d, scenario, duration, full_run)
+        whole = (d["time_s"] >= full_run[0]) & (d["time_s"] <= full_run[1])
+        long_civil = criteria.civil_requirements(
+            d["time_s"][whole].to_numpy(), d[tracking.signal][whole].to_numpy(), amplitude, point.altitude_ft,
+            long["rise_time_s"], long["overshoot_pct"], long["control_activity_pct"] if series.turbulence else None
+        ) if whole.sum() >= 3 else civil
         row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
                    long_steady_state_error_pct=long["steady_state_error_pct"],
                    long_t72_pass=criteria.table_7_2(long).passed,
-                   long_sse_pass=criteria.steady_state_error(long).passed)
+                   long_sse_pass=criteria.steady_state_error(long).passed,
+                   long_civil_pass=long_civil.passed, long_civil_reason=long_civil.reason)
     if measured:
         row.update(_equivalent_system(series, point, row["point"], d, inside, amplitude, tracking.signal))
     if series.scenario == "q-pulse" and result.status == "ok":
@@ -173,15 +179,17 @@ def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
 
 
 def window_dependent_verdicts(graded: pd.DataFrame) -> pd.DataFrame:
-    """Step runs whose Table 7.2 or steady-state-error verdict differs between the graded window and the
-    whole run."""
+    """Step runs whose Table 7.2, steady-state-error or civil verdict differs between the graded window and
+    the whole run."""
     if "long_t72_pass" not in graded:
         return pd.DataFrame()
     rows = graded[graded["long_t72_pass"].notna()]
     differ = rows[(rows["t72_pass"] != rows["long_t72_pass"].astype(bool))
-                  | (rows["sse_pass"] != rows["long_sse_pass"].astype(bool))]
-    return differ[["campaign", "series", "point", "window_s", "t72_pass", "sse_pass", "steady_state_error_pct",
-                   "long_window_s", "long_t72_pass", "long_sse_pass", "long_steady_state_error_pct"]]
+                  | (rows["sse_pass"] != rows["long_sse_pass"].astype(bool))
+                  | (rows["civil_pass"] != rows["long_civil_pass"].astype(bool))]
+    return differ[["campaign", "series", "point", "window_s", "t72_pass", "sse_pass", "civil_pass",
+                   "steady_state_error_pct", "long_window_s", "long_t72_pass", "long_sse_pass", "long_civil_pass",
+                   "long_steady_state_error_pct"]]
 
 
 def table_5_1_changes(graded: pd.DataFrame, bare: pd.DataFrame) -> pd.DataFrame:

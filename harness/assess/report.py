@@ -237,7 +237,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         _margins_section(md, body, margins)
     _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
     _section(md, body, "Verdicts that depend on the window",
-             ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from "
+             ["Step runs whose Table 7.2, steady-state-error or civil verdict over the campaign's window differs from "
               "the one over the whole 30 s run. The thesis's claims refer to its figures, whose window it does "
               "not state except for Fig. 9.5 (30 s); its 9.6.1 steady-state errors match the 10 s window."],
              window_dependent_verdicts(graded), empty="No verdict depends on the window.")
