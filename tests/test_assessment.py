@@ -59,6 +59,10 @@ def test_thesis_vs_ours(report):
     assert float(rise["ours_value"]) == pytest.approx(0.88, abs=0.1)
     # where the difference is beyond the claim's tolerance, a reason is given
     assert (claims.loc[claims["difference"] == "not kept", "reason"] != "").all()
+    # the equation variants' modes are no claims of the thesis: a table of their own, every condition twice
+    assert not claims["thesis_section"].eq("(6.21)-(6.22)").any()
+    variants = pd.read_csv(report / "equation_variants.csv")
+    assert len(variants) == 20 and variants["claim"].str.contains("as printed against the full equations").all()
 
 
 def test_campaign_histories_are_tidy():

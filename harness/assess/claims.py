@@ -88,8 +88,13 @@ def thesis_claims(graded: pd.DataFrame, runs: CampaignRuns) -> pd.DataFrame:
     _chapter_8(table, graded, runs)
     _chapter_9(table, graded, runs)
     table.rows += _analysis_claims()
-    table.rows += equation_variant_claims()
     return pd.DataFrame(table.rows, columns=_COLUMNS)
+
+
+def equation_variants() -> pd.DataFrame:
+    """equation_variant_claims as a table: not claims of the thesis (it printed its equations, not these modes),
+    so apart from thesis_claims."""
+    return pd.DataFrame(equation_variant_claims(), columns=_COLUMNS)
 
 
 def _chapter_7(table: _Table, graded: pd.DataFrame, runs: CampaignRuns) -> None:

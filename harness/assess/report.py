@@ -19,6 +19,7 @@ from typing import Callable
 import pandas as pd
 
 from harness.assess import criteria
+from harness.assess.claims import equation_variants
 from harness.assess.campaigns import CAMPAIGNS, PHASES_AFTER_RUNS, CampaignRuns, run_campaigns
 from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart, lateral_windows_chart
 from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
@@ -241,6 +242,14 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
               "the one over the whole 30 s run. The thesis's claims refer to its figures, whose window it does "
               "not state except for Fig. 9.5 (30 s); its 9.6.1 steady-state errors match the 10 s window."],
              window_dependent_verdicts(graded), empty="No verdict depends on the window.")
+    files["equation_variants"] = out / "equation_variants.csv"
+    variants = equation_variants()
+    variants.to_csv(files["equation_variants"], index=False)
+    _section(md, body, "(6.22) as printed against the full equations",
+             ["The lateral modes that the thesis's equations as printed give on CR-2144's data, beside the full "
+              "equations' (the default) and CR-2144's own where at hand (equation_variants.csv). The thesis "
+              "printed its equations, not these modes: they are no claims of its and are not counted with them."],
+             variants)
     _section(md, body, "Grades the thesis's Table 5.1 would change",
              ["Short-period levels under MIL-F-8785C Table IV (graded) and under the thesis's Table 5.1 minima."],
              table_5_1_changes(graded, bare), empty="No grade would change.")
