@@ -332,7 +332,9 @@ def _analysis_claims() -> list[dict]:
          "g(40,000 ft) = 32.05 ft/s^2 here, 32.2 in the thesis"),
         ("C* closed-loop steady-state gain", "3.1.4", 0.6475, cstar, "-", 0.01,
          "the thesis's own (3.17) gives 0.538 at s = 0"),
-        ("a44 at the cruise design point", "9.5", -0.5, a44, "1/s", 0.01, "the thesis rounds -0.553 to -0.5"),
+        ("a44 at the cruise design point", "9.5", -0.5, a44, "1/s", 0.01,
+         "the thesis states -0.5 at M 0.85 / 36,000 ft and uses it ((9.38): zeta 0.55 = (5 + 0.5) / 10); the table's "
+         f"derivatives there give Mq - Mwdot (Zq + U0) / (1 - Zwdot) = {a44:.3g}"),
         ("observer natural frequency, K1 = 5, K2 = 25", "9.5 (9.38)", 10.0, observer["omega_rad_s"], "rad/s", 0.1,
          "(9.33) gives sqrt(K2) = 5; the printed (9.37) doubles it"),
         ("observer damping, K1 = 5, K2 = 25", "9.5 (9.38)", 0.55, observer["zeta"], "-", 0.01, ""),
