@@ -210,3 +210,23 @@ def test_the_equivalent_system_fit_finds_what_scipy_s_finite_differences_find():
     assert ours.rms_error == pytest.approx(np.sqrt(np.mean(reference.fun ** 2)), rel=1e-6)
     found = (ours.gain, ours.t_theta2_s, ours.zeta, ours.omega_rad_s, ours.delay_s)
     assert np.allclose(found, reference.x, rtol=1e-3)
+
+
+def test_knife_edges_list_the_values_within_their_margin_of_the_limit():
+    """A steady-state error of 2.05 % sits within 0.1 point of the thesis's 2 %, 2.5 % does not; an equivalent
+    damping of 1.99 in Category B sits 1 % below MIL-F-8785C Table IV's Level 1 upper limit of 2.0."""
+    import pandas as pd
+
+    from harness.assess.knife_edges import knife_edges
+
+    base = {"campaign": "c", "series": "s", "settled": True, "short_period_level": None, "loes_zeta": None,
+            "loes_cap_1_s2": None, "loes_omega_rad_s": None, "category": "B"}
+    graded = pd.DataFrame([
+        {**base, "point": "near", "steady_state_error_pct": -2.05},
+        {**base, "point": "far", "steady_state_error_pct": 2.5},
+        {**base, "point": "damping", "steady_state_error_pct": 0.0, "short_period_level": 1, "loes_zeta": 1.99,
+         "loes_omega_rad_s": 1.5, "loes_cap_1_s2": 1.5 ** 2 / 12.0},
+    ])
+    edges = knife_edges(graded)
+    assert list(edges["point"]) == ["near", "damping"]
+    assert edges.iloc[0]["limit"] == 2.0 and edges.iloc[1]["limit"] == "levels 1, 3 within 1 %"

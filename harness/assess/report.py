@@ -20,6 +20,7 @@ import pandas as pd
 
 from harness.assess import criteria
 from harness.assess.claims import equation_variants
+from harness.assess.knife_edges import knife_edges
 from harness.assess.campaigns import CAMPAIGNS, PHASES_AFTER_RUNS, CampaignRuns, run_campaigns
 from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart, lateral_windows_chart
 from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
@@ -242,6 +243,14 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
               "the one over the whole 30 s run. The thesis's claims refer to its figures, whose window it does "
               "not state except for Fig. 9.5 (30 s); its 9.6.1 steady-state errors match the 10 s window."],
              window_dependent_verdicts(graded), empty="No verdict depends on the window.")
+    edges = knife_edges(graded, bare)
+    files["knife_edges"] = out / "knife_edges.csv"
+    edges.to_csv(files["knife_edges"], index=False)
+    _section(md, body, "Verdicts on the edge of their limit",
+             ["Graded values within a small margin of the limit they are judged against (0.01 s for a time, "
+              "0.1 points for a percentage; for a short-period level, a 1 % change of the equivalent damping or "
+              "CAP that changes it): another step, window or backend may tip them (knife_edges.csv)."],
+             edges, empty="No verdict sits on its limit.")
     files["equation_variants"] = out / "equation_variants.csv"
     variants = equation_variants()
     variants.to_csv(files["equation_variants"], index=False)

@@ -1,0 +1,57 @@
+"""Verdicts that sit on their limit: the graded values within a stated small margin of the limit they are
+judged against, where another step, window or backend could tip them (docs/assessment.md). The margins:
+0.01 s for a time, 0.1 percentage points for a percentage, and for the short-period level a 1 % change of the
+equivalent damping or CAP that changes the level."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from harness.assess import criteria
+
+TIME_MARGIN_S = 0.01
+PERCENT_MARGIN = 0.1
+LEVEL_MARGIN = 0.01  # relative, on the equivalent system's damping and CAP
+
+
+def _near(value, limit: float, margin: float) -> bool:
+    return value is not None and not (isinstance(value, float) and math.isnan(value)) and abs(value - limit) <= margin
+
+
+def _level_tips(zeta: float, omega_rad_s: float, cap: float, category: str) -> set[int]:
+    """The short-period levels within LEVEL_MARGIN of the damping and the CAP."""
+    n_alpha = omega_rad_s ** 2 / cap
+    return {criteria.short_period_level(zeta * (1 + dz), math.sqrt(cap * (1 + dc) * n_alpha), n_alpha, category)
+            for dz in (-LEVEL_MARGIN, 0.0, LEVEL_MARGIN) for dc in (-LEVEL_MARGIN, 0.0, LEVEL_MARGIN)}
+
+
+def knife_edges(graded: pd.DataFrame, bare: pd.DataFrame | None = None) -> pd.DataFrame:
+    """One row per graded value within its margin of its limit: campaign, series, point, criterion, value,
+    limit; with ``bare`` (grading.open_loop_levels) the bare aircraft's short-period levels too."""
+    rows = []
+    for r in ([] if bare is None else bare.to_dict("records")):
+        tipped = _level_tips(r["short_period_zeta"], r["short_period_omega_rad_s"], r["cap_1_s2"], r["category"])
+        if len(tipped) > 1:
+            rows.append({"campaign": "bare aircraft", "series": "", "point": r["point"], "criterion": "short-period level",
+                         "value": int(r["short_period_level"]),
+                         "limit": f"levels {', '.join(str(v) for v in sorted(tipped))} within 1 %"})
+    for r in graded.to_dict("records"):
+        where = {"campaign": r["campaign"], "series": r["series"], "point": r["point"]}
+        for key, limit in criteria.TABLE_7_2_LIMITS.items():
+            margin = PERCENT_MARGIN if key.endswith("_pct") else TIME_MARGIN_S
+            if _near(r.get(key), limit, margin):
+                rows.append({**where, "criterion": f"Table 7.2 {key}", "value": r[key], "limit": limit})
+        error = r.get("steady_state_error_pct")
+        if r.get("settled") and error is not None and _near(abs(error), criteria.STEADY_STATE_ERROR_LIMIT_PCT,
+                                                            PERCENT_MARGIN):
+            rows.append({**where, "criterion": "steady-state error (%)", "value": abs(error),
+                         "limit": criteria.STEADY_STATE_ERROR_LIMIT_PCT})
+        level, zeta, cap = r.get("short_period_level"), r.get("loes_zeta"), r.get("loes_cap_1_s2")
+        if level is not None and not (isinstance(level, float) and math.isnan(level)) and zeta and cap:
+            tipped = _level_tips(zeta, r["loes_omega_rad_s"], cap, r["category"])
+            if len(tipped) > 1:
+                rows.append({**where, "criterion": "short-period level", "value": int(level),
+                             "limit": f"levels {', '.join(str(v) for v in sorted(tipped))} within 1 %"})
+    return pd.DataFrame(rows, columns=["campaign", "series", "point", "criterion", "value", "limit"])
