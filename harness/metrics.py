@@ -116,15 +116,25 @@ def steady_state_error_pct(y) -> float:
     return (1.0 - final_mean(y)) * 100.0
 
 
+def _last_quarter_trend(t, y):
+    """The samples of the last SETTLED_FRACTION of the window and their straight-line trend (slope, intercept,
+    time from the first of them); None with fewer than three samples."""
+    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
+    tt, yy = t[last], y[last]
+    if len(tt) < 3:
+        return None
+    slope, intercept = np.polyfit(tt - tt[0], yy, 1)
+    return tt, yy, slope, intercept
+
+
 def chatter(t, y) -> tuple[float, float | None]:
     """Peak-to-peak (% of the demand) and frequency (Hz) of y about its straight-line trend over the last
     SETTLED_FRACTION of the window; the frequency from the trend crossings, counted with a hysteresis of a
     tenth of the half peak-to-peak (None with fewer than three)."""
-    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
-    tt, yy = t[last], y[last]
-    if len(tt) < 3:
+    trend = _last_quarter_trend(t, y)
+    if trend is None:
         return 0.0, None
-    slope, intercept = np.polyfit(tt - tt[0], yy, 1)
+    tt, yy, slope, intercept = trend
     residual = yy - (intercept + slope * (tt - tt[0]))
     outside = np.abs(residual) > 0.05 * float(np.ptp(residual))
     side, when = np.sign(residual[outside]), tt[outside]
@@ -139,19 +149,16 @@ def still_moving(t, y) -> bool:
     """Whether y is still moving at the end of the window: its mean slope over the last SETTLED_FRACTION
     (a straight-line fit) would carry it through the whole SETTLED_BAND of its final value within one more
     window length, |slope| * window > SETTLED_BAND * |y_final|."""
-    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
-    if last.sum() < 3:
-        return False
-    slope = np.polyfit(t[last] - t[last][0], y[last], 1)[0]
-    return bool(abs(slope) * (t[-1] - t[0]) > SETTLED_BAND * abs(final_mean(y)))
+    trend = _last_quarter_trend(t, y)
+    return trend is not None and bool(abs(trend[2]) * (t[-1] - t[0]) > SETTLED_BAND * abs(final_mean(y)))
 
 
-def final_value(t, y) -> float | None:
+def final_value(t, y, moving: bool) -> float | None:
     """The response's steady-state value (in units of the demand), or None if it has none: it must stay
     within SETTLED_BAND of its final mean (final_mean) over the last SETTLED_FRACTION of the window, not be
-    still moving (still_moving), and that mean must have the demand's sign."""
+    still moving (``moving``, still_moving's answer), and that mean must have the demand's sign."""
     y_final = final_mean(y)
-    if not y_final > 0.0 or still_moving(t, y):
+    if not y_final > 0.0 or moving:
         return None
     last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
     return y_final if np.all(np.abs(y[last] - y_final) <= SETTLED_BAND * y_final) else None
@@ -160,9 +167,9 @@ def final_value(t, y) -> float | None:
 def steady_state_metrics(t, y) -> dict[str, float | bool | None]:
     """The Table 7.2 quantities of a response y (normalised by the demand) against its own final value."""
     metrics: dict[str, float | bool | None] = dict.fromkeys(STEADY_STATE_KEYS)
-    y_final = final_value(t, y)
-    metrics["settled"] = y_final is not None
     metrics["still_moving"] = still_moving(t, y)
+    y_final = final_value(t, y, metrics["still_moving"])
+    metrics["settled"] = y_final is not None
     if y_final is None:
         return metrics
     z = y / y_final

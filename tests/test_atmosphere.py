@@ -62,3 +62,22 @@ def test_vectorised():
     air = isa(np.array([0.0, 36000.0, 65000.0]))
     assert air.temperature_K.shape == (3,)
     assert np.all(np.diff(air.pressure_psf) < 0)
+
+
+def test_the_compiled_plant_s_atmosphere_is_this_module_s():
+    """harness.plant.kernels works the air data out in scalar code of its own (numba's cache is per file): the same
+    temperature, pressure, speed of sound, calibrated airspeed and gravity as this module, to rounding, through
+    the troposphere, the tropopause and above."""
+    from harness.plant import atmosphere, kernels
+
+    for altitude_ft in (0.0, 1500.0, 20000.0, 36089.0, 40000.0, 65000.0, 90000.0):
+        layer, dh, temperature = kernels.atmosphere_layer(altitude_ft)
+        expected_t, expected_p = atmosphere.temperature_pressure(altitude_ft)
+        assert temperature == pytest.approx(float(expected_t), rel=1e-13)
+        assert kernels.pressure_psf(layer, dh, temperature) == pytest.approx(float(expected_p), rel=1e-12)
+        assert kernels.speed_of_sound_fps(temperature) == pytest.approx(
+            float(atmosphere.speed_of_sound_fps(expected_t)), rel=1e-13)
+        assert kernels.gravity_fps2(altitude_ft) == pytest.approx(float(gravity_fps2(altitude_ft)), rel=1e-13)
+        for mach in (0.2, 0.65, 0.9):
+            assert kernels.calibrated_airspeed_kts(mach, float(expected_p)) == pytest.approx(
+                float(calibrated_airspeed_kts(mach, expected_p)), rel=1e-12)

@@ -142,8 +142,13 @@ def equivalent_system_validity(fit: EquivalentSystem) -> str:
     if fit.at_bound:
         return "no valid equivalent system: " + ", ".join(f"{name} {getattr(fit, name):.3g} at its bound"
                                                           for name in fit.at_bound)
-    if not fit.rms_error <= LOES_MAX_RMS:
-        return f"no valid equivalent system: mismatch rms {fit.rms_error:.3g} of the command > {LOES_MAX_RMS:g}"
+    return mismatch_reason("equivalent system", fit.rms_error)
+
+
+def mismatch_reason(what: str, rms_error: float) -> str:
+    """Why a fit of ``what`` grades nothing for its mismatch ("" when it is within LOES_MAX_RMS)."""
+    if not rms_error <= LOES_MAX_RMS:
+        return f"no valid {what}: mismatch rms {rms_error:.3g} of the command > {LOES_MAX_RMS:g}"
     return ""
 
 

@@ -113,8 +113,7 @@ def _equivalent_system(series, point, point_name, data, inside, amplitude, signa
         return {}
     if series.scenario == "p-step":
         time_constant, rms = equivalent_systems.fit_roll_mode(time_s, y)
-        invalid = ("" if rms <= equivalent_systems.LOES_MAX_RMS else
-                   f"no valid roll mode: mismatch rms {rms:.3g} of the command > {equivalent_systems.LOES_MAX_RMS:g}")
+        invalid = equivalent_systems.mismatch_reason("roll mode", rms)
         return {"roll_time_constant_s": time_constant, "roll_fit_rms": rms, "roll_fit_note": invalid,
                 "roll_mode_level": None if invalid else criteria.roll_mode_level(time_constant)}
     fit = equivalent_systems.fit_equivalent_system(time_s, y)

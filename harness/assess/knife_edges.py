@@ -16,15 +16,23 @@ PERCENT_MARGIN = 0.1
 LEVEL_MARGIN = 0.01  # relative, on the equivalent system's damping and CAP
 
 
+def _present(value) -> bool:
+    return value is not None and not (isinstance(value, float) and math.isnan(value))
+
+
 def _near(value, limit: float, margin: float) -> bool:
-    return value is not None and not (isinstance(value, float) and math.isnan(value)) and abs(value - limit) <= margin
+    return _present(value) and abs(value - limit) <= margin
 
 
-def _level_tips(zeta: float, omega_rad_s: float, cap: float, category: str) -> set[int]:
-    """The short-period levels within LEVEL_MARGIN of the damping and the CAP."""
+def _level_edge(where: dict, level, zeta: float, omega_rad_s: float, cap: float, category: str) -> list[dict]:
+    """The short-period level's row when a change of LEVEL_MARGIN in the damping or the CAP changes it."""
     n_alpha = omega_rad_s ** 2 / cap
-    return {criteria.short_period_level(zeta * (1 + dz), math.sqrt(cap * (1 + dc) * n_alpha), n_alpha, category)
-            for dz in (-LEVEL_MARGIN, 0.0, LEVEL_MARGIN) for dc in (-LEVEL_MARGIN, 0.0, LEVEL_MARGIN)}
+    tipped = {criteria.short_period_level(zeta * (1 + dz), math.sqrt(cap * (1 + dc) * n_alpha), n_alpha, category)
+              for dz in (-LEVEL_MARGIN, 0.0, LEVEL_MARGIN) for dc in (-LEVEL_MARGIN, 0.0, LEVEL_MARGIN)}
+    if len(tipped) == 1:
+        return []
+    return [{**where, "criterion": "short-period level", "value": int(level),
+             "limit": f"levels {', '.join(str(v) for v in sorted(tipped))} within 1 %"}]
 
 
 def knife_edges(graded: pd.DataFrame, bare: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -32,11 +40,8 @@ def knife_edges(graded: pd.DataFrame, bare: pd.DataFrame | None = None) -> pd.Da
     limit; with ``bare`` (grading.open_loop_levels) the bare aircraft's short-period levels too."""
     rows = []
     for r in ([] if bare is None else bare.to_dict("records")):
-        tipped = _level_tips(r["short_period_zeta"], r["short_period_omega_rad_s"], r["cap_1_s2"], r["category"])
-        if len(tipped) > 1:
-            rows.append({"campaign": "bare aircraft", "series": "", "point": r["point"], "criterion": "short-period level",
-                         "value": int(r["short_period_level"]),
-                         "limit": f"levels {', '.join(str(v) for v in sorted(tipped))} within 1 %"})
+        rows += _level_edge({"campaign": "bare aircraft", "series": "", "point": r["point"]}, r["short_period_level"],
+                            r["short_period_zeta"], r["short_period_omega_rad_s"], r["cap_1_s2"], r["category"])
     for r in graded.to_dict("records"):
         where = {"campaign": r["campaign"], "series": r["series"], "point": r["point"]}
         for key, limit in criteria.TABLE_7_2_LIMITS.items():
@@ -49,9 +54,6 @@ def knife_edges(graded: pd.DataFrame, bare: pd.DataFrame | None = None) -> pd.Da
             rows.append({**where, "criterion": "steady-state error (%)", "value": abs(error),
                          "limit": criteria.STEADY_STATE_ERROR_LIMIT_PCT})
         level, zeta, cap = r.get("short_period_level"), r.get("loes_zeta"), r.get("loes_cap_1_s2")
-        if level is not None and not (isinstance(level, float) and math.isnan(level)) and zeta and cap:
-            tipped = _level_tips(zeta, r["loes_omega_rad_s"], cap, r["category"])
-            if len(tipped) > 1:
-                rows.append({**where, "criterion": "short-period level", "value": int(level),
-                             "limit": f"levels {', '.join(str(v) for v in sorted(tipped))} within 1 %"})
+        if _present(level) and zeta and cap:
+            rows += _level_edge(where, level, zeta, r["loes_omega_rad_s"], cap, r["category"])
     return pd.DataFrame(rows, columns=["campaign", "series", "point", "criterion", "value", "limit"])

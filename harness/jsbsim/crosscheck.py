@@ -76,7 +76,7 @@ def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool,
     step; the native plant's surface moves continuously, so JSBSim's sample k is compared with the native
     surface's mean over the frame that ends there, (native[k - 1] + native[k]) / 2."""
     if frame_mean:
-        native, jsbsim = np.r_[native[:1], 0.5 * (native[:-1] + native[1:])], jsbsim
+        native = np.r_[native[:1], 0.5 * (native[:-1] + native[1:])]
     if shift_jsbsim:
         jsbsim, native = jsbsim[1:], native[:-1]
     n = min(len(native), len(jsbsim))

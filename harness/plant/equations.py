@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from harness.errors import HarnessError
+
 EQUATION_VARIANTS = ("thesis", "full")
 # the default everywhere: it reproduces CR-2144's printed modes and is what the JSBSim twin computes
 DEFAULT_EQUATIONS = "full"
@@ -118,8 +120,7 @@ def state_rates(x, coefficients, surfaces, ref: ReferenceArrays, gravity_fps2, v
 
 
 def check_variant(variant: str) -> str:
+    """The variant, refused in one sentence when it is not one of EQUATION_VARIANTS."""
     if variant not in EQUATION_VARIANTS:
-        from harness.errors import HarnessError
-
         raise HarnessError(f"Unknown equations '{variant}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
     return variant

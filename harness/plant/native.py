@@ -9,6 +9,7 @@ stays at the initial point; thrust is constant.
 
 from __future__ import annotations
 
+import functools
 from typing import Sequence
 
 import numpy as np
@@ -22,7 +23,7 @@ from harness.plant.actuators import (
 from harness.plant.aircraft_data import DERIVATIVES, ScheduleTable, default_schedule, read_rudder_limit_schedule
 from harness.plant.atmosphere import gravity_fps2
 from harness.plant.equations import (
-    ALTITUDE, DEFAULT_EQUATIONS, EQUATION_VARIANTS, N_STATES, THETA, ReferenceArrays, state_rates,
+    ALTITUDE, DEFAULT_EQUATIONS, N_STATES, THETA, ReferenceArrays, check_variant, state_rates,
 )
 from harness.plant.turbulence import DrydenTurbulence
 from harness.state import STATE_FIELDS, State, sample_time_s
@@ -51,11 +52,18 @@ def plant_model(schedule: ScheduleTable, rudder_variant: str, actuators: str, eq
         raise HarnessError(f"The schedule has no '{missing[0]}'; the native plant needs every derivative of "
                            "harness.plant.aircraft_data.DERIVATIVES.")
     table = np.ascontiguousarray(schedule.values[:, :, [schedule.index(name) for name in DERIVATIVES]], dtype=float)
-    act_a, act_b, act_c, rate, limit = actuator_arrays(rudder_variant)
+    return (table, np.asarray(schedule.mach, dtype=float), np.asarray(schedule.altitude_ft, dtype=float),
+            *_actuator_model(rudder_variant), FOLLOWER_GAIN_RAD_S, equations == "full", actuators == "ideal")
+
+
+@functools.lru_cache(maxsize=None)
+def _actuator_model(rudder_variant: str) -> tuple:
+    """The actuators' part of plant_model, from the packaged data (read once per process and variant, as
+    actuator_specs and default_schedule are; the kernels only read these arrays): the state-space matrices, the
+    rate and fixed position limits, the rudder limit schedule and its smallest limit."""
     rudder_vc_kts, rudder_limit_rad = read_rudder_limit_schedule()
-    return (table, np.asarray(schedule.mach, dtype=float), np.asarray(schedule.altitude_ft, dtype=float), act_a, act_b,
-            act_c, rate, limit, np.asarray(rudder_vc_kts, dtype=float), np.asarray(rudder_limit_rad, dtype=float),
-            float(np.min(rudder_limit_rad)), FOLLOWER_GAIN_RAD_S, equations == "full", actuators == "ideal")
+    return (*actuator_arrays(rudder_variant), np.asarray(rudder_vc_kts, dtype=float),
+            np.asarray(rudder_limit_rad, dtype=float), float(np.min(rudder_limit_rad)))
 
 
 class NativeBackend(BackendBase):
@@ -75,8 +83,7 @@ class NativeBackend(BackendBase):
         derivative_scales: np.ndarray | None = None,
         substeps: int = 1,
     ):
-        if equations not in EQUATION_VARIANTS:
-            raise HarnessError(f"Unknown equations '{equations}'; accepted: {', '.join(EQUATION_VARIANTS)}.")
+        check_variant(equations)
         super().__init__()
         check_step(float(dt_s), actuator_specs(rudder_variant))
         self.dt_s = float(dt_s)
