@@ -38,8 +38,11 @@ chattering response makes a matter of chance):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+
+from harness.specs.sheet import builtin_constant
 
 METRIC_KEYS = (
     "delay_time_s",
@@ -66,9 +69,32 @@ STEADY_STATE_KEYS = (
     "overshoot_ss_pct",
 )
 ALL_METRIC_KEYS = METRIC_KEYS + STEADY_STATE_KEYS
-SETTLED_BAND = 0.05  # the steady-state test: within 5 % of the final value ...
-SETTLED_FRACTION = 0.25  # ... over the last quarter of the window
-FINAL_FRACTION = 0.1  # the final value: the mean over the last tenth of the window
+
+
+@dataclass(frozen=True)
+class ResponseRules:
+    """How a response's steady state is read: within ``settled_band`` of its final value (the mean over the last
+    ``final_fraction`` of the window) over the last ``settled_fraction`` of it, and not still moving (a drift over
+    one more window above ``still_moving_ratio`` settled bands). The values are a specification sheet's
+    constants (harness/specs/sheets/common.toml), never this module's."""
+
+    settled_band: float
+    settled_fraction: float
+    final_fraction: float
+    still_moving_ratio: float
+
+    @classmethod
+    def of(cls, sheet) -> "ResponseRules":
+        """The rules of a specification sheet (harness.specs.Sheet)."""
+        return cls(*(sheet.constant(name) for name in ("settled_band", "settled_fraction", "final_fraction",
+                                                       "still_moving_ratio")))
+
+
+DEFAULT_RULES = ResponseRules(*(builtin_constant(name) for name in ("settled_band", "settled_fraction",
+                                                                    "final_fraction", "still_moving_ratio")))
+SETTLED_BAND = DEFAULT_RULES.settled_band  # the built-in sheets' values, for the modules that quote them
+SETTLED_FRACTION = DEFAULT_RULES.settled_fraction
+FINAL_FRACTION = DEFAULT_RULES.final_fraction
 
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float | None:
@@ -111,20 +137,20 @@ def settling_time(t, y, band: float) -> float | None:
     return float(t[k] + (level - y[k]) / (y[k + 1] - y[k]) * (t[k + 1] - t[k]))
 
 
-def final_mean(y) -> float:
-    """The mean of y over the last FINAL_FRACTION of its (evenly spaced) samples."""
-    n = max(1, int(round(FINAL_FRACTION * len(y))))
+def final_mean(y, rules: ResponseRules = DEFAULT_RULES) -> float:
+    """The mean of y over the last ``final_fraction`` of its (evenly spaced) samples."""
+    n = max(1, int(round(rules.final_fraction * len(y))))
     return float(np.mean(y[-n:]))
 
 
-def steady_state_error_pct(y) -> float:
-    return (1.0 - final_mean(y)) * 100.0
+def steady_state_error_pct(y, rules: ResponseRules = DEFAULT_RULES) -> float:
+    return (1.0 - final_mean(y, rules)) * 100.0
 
 
-def _last_quarter_trend(t, y):
-    """The samples of the last SETTLED_FRACTION of the window, their straight-line trend (slope, intercept,
+def _last_quarter_trend(t, y, rules: ResponseRules = DEFAULT_RULES):
+    """The samples of the last ``settled_fraction`` of the window, their straight-line trend (slope, intercept,
     time from the first of them) and the residual about it; None with fewer than three samples."""
-    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
+    last = t >= t[0] + (1.0 - rules.settled_fraction) * (t[-1] - t[0])
     tt, yy = t[last], y[last]
     if len(tt) < 3:
         return None
@@ -132,11 +158,11 @@ def _last_quarter_trend(t, y):
     return tt, yy, slope, intercept, yy - (intercept + slope * (tt - tt[0]))
 
 
-def chatter(t, y, trend=None) -> tuple[float, float | None]:
+def chatter(t, y, trend=None, rules: ResponseRules = DEFAULT_RULES) -> tuple[float, float | None]:
     """Peak-to-peak (% of the demand) and frequency (Hz) of y about its straight-line trend over the last
     SETTLED_FRACTION of the window; the frequency from the trend crossings, counted with a hysteresis of a
     tenth of the half peak-to-peak (None with fewer than three). ``trend``: _last_quarter_trend's, if at hand."""
-    trend = _last_quarter_trend(t, y) if trend is None else trend
+    trend = _last_quarter_trend(t, y, rules) if trend is None else trend
     if trend is None:
         return 0.0, None
     tt, _, _, _, residual = trend
@@ -149,55 +175,56 @@ def chatter(t, y, trend=None) -> tuple[float, float | None]:
     return float(np.ptp(residual)) * 100.0, frequency
 
 
-def drift_band_ratio(t, y, trend=None) -> float | None:
+def drift_band_ratio(t, y, trend=None, rules: ResponseRules = DEFAULT_RULES) -> float | None:
     """How far y's mean slope over the last SETTLED_FRACTION (a straight-line fit) would carry it in one more
     window length, over the whole SETTLED_BAND of its final value: above 1, it is still moving (``still_moving``)
     unless that drift hides in its own chatter. None with fewer than three samples in the quarter."""
-    trend = _last_quarter_trend(t, y) if trend is None else trend
+    trend = _last_quarter_trend(t, y, rules) if trend is None else trend
     if trend is None:
         return None
-    return float(abs(trend[2]) * (t[-1] - t[0]) / max(SETTLED_BAND * abs(final_mean(y)), 1e-12))
+    return float(abs(trend[2]) * (t[-1] - t[0]) / max(rules.settled_band * abs(final_mean(y, rules)), 1e-12))
 
 
-def still_moving(t, y, trend=None) -> bool:
+def still_moving(t, y, trend=None, rules: ResponseRules = DEFAULT_RULES) -> bool:
     """Whether y is still moving at the end of the window: its drift_band_ratio is above 1, and its drift over
     the last SETTLED_FRACTION (slope times the quarter's length) exceeds its chatter's half peak-to-peak about the
     trend there: a smaller drift is not told from the chatter (a sign-function SMC's 5-12 % chatter over a 5 s
     pulse's last 1.25 s tilts a straight-line fit either way)."""
-    trend = _last_quarter_trend(t, y) if trend is None else trend
-    ratio = drift_band_ratio(t, y, trend)
-    if trend is None or ratio is None or ratio <= 1.0:
+    trend = _last_quarter_trend(t, y, rules) if trend is None else trend
+    ratio = drift_band_ratio(t, y, trend, rules)
+    if trend is None or ratio is None or ratio <= rules.still_moving_ratio:
         return False
     tt, _, slope, _, residual = trend
     return bool(abs(slope) * (tt[-1] - tt[0]) > 0.5 * float(np.ptp(residual)))
 
 
-def final_value(t, y, moving: bool) -> float | None:
+def final_value(t, y, moving: bool, rules: ResponseRules = DEFAULT_RULES) -> float | None:
     """The response's steady-state value (in units of the demand), or None if it has none: it must stay
     within SETTLED_BAND of its final mean (final_mean) over the last SETTLED_FRACTION of the window, not be
     still moving (``moving``, still_moving's answer), and that mean must have the demand's sign."""
-    y_final = final_mean(y)
+    y_final = final_mean(y, rules)
     if not y_final > 0.0 or moving:
         return None
-    last = t >= t[0] + (1.0 - SETTLED_FRACTION) * (t[-1] - t[0])
-    return y_final if np.all(np.abs(y[last] - y_final) <= SETTLED_BAND * y_final) else None
+    last = t >= t[0] + (1.0 - rules.settled_fraction) * (t[-1] - t[0])
+    return y_final if np.all(np.abs(y[last] - y_final) <= rules.settled_band * y_final) else None
 
 
-def steady_state_metrics(t, y, trend=None) -> dict[str, float | bool | None]:
+def steady_state_metrics(t, y, trend=None, rules: ResponseRules = DEFAULT_RULES) -> dict[str, float | bool | None]:
     """The Table 7.2 quantities of a response y (normalised by the demand) against its own final value
     (``trend``: _last_quarter_trend's, if at hand)."""
-    trend = _last_quarter_trend(t, y) if trend is None else trend
+    trend = _last_quarter_trend(t, y, rules) if trend is None else trend
     metrics: dict[str, float | bool | None] = dict.fromkeys(STEADY_STATE_KEYS)
-    metrics["still_moving"], metrics["drift_band_ratio"] = still_moving(t, y, trend), drift_band_ratio(t, y, trend)
-    y_final = final_value(t, y, metrics["still_moving"])
+    metrics["still_moving"] = still_moving(t, y, trend, rules)
+    metrics["drift_band_ratio"] = drift_band_ratio(t, y, trend, rules)
+    y_final = final_value(t, y, metrics["still_moving"], rules)
     metrics["settled"] = y_final is not None
     if y_final is None:
         return metrics
     z = y / y_final
     overshoot = overshoot_pct(z)
     metrics.update(final_value_ratio=y_final, delay_time_ss_s=delay_time(t, z), rise_time_ss_s=rise_time(t, z),
-                   peak_time_ss_s=peak_time(t, z) if overshoot > 100.0 * SETTLED_BAND else None,
-                   settling_time_5pct_ss_s=settling_time(t, z, SETTLED_BAND), overshoot_ss_pct=overshoot)
+                   peak_time_ss_s=peak_time(t, z) if overshoot > 100.0 * rules.settled_band else None,
+                   settling_time_5pct_ss_s=settling_time(t, z, rules.settled_band), overshoot_ss_pct=overshoot)
     return metrics
 
 
@@ -213,6 +240,7 @@ def step_metrics(
     window_s: tuple[float, float],
     surface_rad: np.ndarray | None = None,
     rate_limit_rad_s: float | None = None,
+    rules: ResponseRules = DEFAULT_RULES,
 ) -> dict[str, float | None]:
     """All metrics (``ALL_METRIC_KEYS``) of ``signal`` against a step of ``command`` that starts at window_s[0].
 
@@ -234,7 +262,7 @@ def step_metrics(
     y = (signal[inside] - signal[k0]) / amplitude
     if not np.all(np.isfinite(y)):
         return metrics
-    trend = _last_quarter_trend(t, y)  # once, for the steady-state test and the chatter
+    trend = _last_quarter_trend(t, y, rules)  # once, for the steady-state test and the chatter
     metrics.update(
         delay_time_s=delay_time(t, y),
         rise_time_s=rise_time(t, y),
@@ -243,10 +271,10 @@ def step_metrics(
         settling_time_2pct_s=settling_time(t, y, 0.02),
         overshoot_pct=overshoot_pct(y),
         time_of_maximum_s=float(t[int(np.argmax(y))]),
-        steady_state_error_pct=steady_state_error_pct(y),
-        **steady_state_metrics(t, y, trend),
+        steady_state_error_pct=steady_state_error_pct(y, rules),
+        **steady_state_metrics(t, y, trend, rules),
     )
-    metrics["chatter_pp_pct"], metrics["chatter_hz"] = chatter(t, y, trend)
+    metrics["chatter_pp_pct"], metrics["chatter_hz"] = chatter(t, y, trend, rules)
     if surface_rad is not None and rate_limit_rad_s:
         metrics["control_activity_pct"] = control_activity_pct(t, surface_rad[inside], rate_limit_rad_s)
     return {k: (v if v is None or isinstance(v, bool) or math.isfinite(v) else None) for k, v in metrics.items()}

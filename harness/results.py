@@ -13,10 +13,11 @@ import numpy as np
 import pandas as pd
 
 from harness.flight_points import FlightPoint, ReferenceCondition
-from harness.metrics import ALL_METRIC_KEYS, step_metrics
+from harness.metrics import ALL_METRIC_KEYS, DEFAULT_RULES, ResponseRules, step_metrics
 from harness.plant.actuators import actuator_specs
 from harness.plant.aircraft_data import default_schedule
 from harness.scenarios import Scenario
+from harness.specs.sheet import builtin_constant
 from harness.state import COMMAND_FIELDS
 
 # how a case ended: ran its duration inside the model, ran it but left the derivative model's validity
@@ -60,12 +61,12 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-# Where the derivative model holds: the angle of attack and sideslip within this many degrees of the trim. The
-# bound is ours, not a source's: the derivatives are linear, of small perturbations about the trim (thesis 6.2;
-# CR-2144 gives no range). Leaving the tables' Mach and altitude range is recorded (``left_at_s``, ...), not
-# counted: the tables hold their edge value there, and chapter 8's cruise sits on the tables' top edge
-# (40,000 ft), which every climbing response of the thesis's own campaigns leaves at once.
-MODEL_VALIDITY_ANGLE_DEG = 10.0
+# Where the derivative model holds: the angle of attack and sideslip within this many degrees of the trim, the
+# specification sheets' validity_angle_deg (common.toml, where its reason is given). A run's status records it at
+# the built-in value; a sheet grades by its own (harness.specs.grade). Leaving the tables' Mach and altitude
+# range is recorded (``left_at_s``, ...), not counted: the tables hold their edge value there, and chapter 8's
+# cruise sits on the tables' top edge (40,000 ft), which every climbing response of the thesis's campaigns leaves.
+MODEL_VALIDITY_ANGLE_DEG = builtin_constant("validity_angle_deg")
 MODEL_VALIDITY = f"alpha within {MODEL_VALIDITY_ANGLE_DEG:g} deg of its trim and |beta| <= {MODEL_VALIDITY_ANGLE_DEG:g} deg"
 
 
@@ -161,9 +162,11 @@ def _run_metrics(status: Status, columns, scenario: Scenario, duration_s: float)
     return result_metrics(columns, scenario, duration_s) if status == "ok" else dict.fromkeys(ALL_METRIC_KEYS)
 
 
-def result_metrics(data, scenario: Scenario, duration_s: float, window_s: tuple[float, float] | None = None) -> dict:
+def result_metrics(data, scenario: Scenario, duration_s: float, window_s: tuple[float, float] | None = None,
+                   rules: ResponseRules = DEFAULT_RULES) -> dict:
     """The step metrics of the scenario's tracked response over ``window_s`` (default: the scenario's
-    metric window); all None where nothing is tracked. ``data``: a Result's frame, or its columns by name."""
+    metric window), read by ``rules`` (a specification sheet's); all None where nothing is tracked. ``data``: a
+    Result's frame, or its columns by name."""
     window = scenario.metric_window_s(duration_s) if window_s is None else window_s
     tracking = scenario.tracking
     if window is None or tracking is None or len(data["time_s"]) < 3:
@@ -175,4 +178,5 @@ def result_metrics(data, scenario: Scenario, duration_s: float, window_s: tuple[
         window,
         np.asarray(data[f"{tracking.surface}_rad"]),
         actuator_specs()[tracking.surface].rate_limit_rad_s,
+        rules,
     )

@@ -46,7 +46,9 @@ def test_metric_tables_hold_numbers(report):
     assert len(metrics) == 2 + 12 + 4
     steps = metrics[metrics["scenario"] == "q-step"]
     assert steps["rise_time_s"].notna().all() and (steps["rise_time_s"] > 0).all()
-    assert steps["short_period_level"].between(1, 4).all()
+    # a level where the equivalent system grades, none with the reason where it does not (harness.specs.grade)
+    levels, notes = steps["short_period_level"], steps["loes_note"].fillna("")
+    assert levels.between(1, 4).any() and (levels.between(1, 4) == (notes == "")).all()
     assert steps["loes_zeta"].gt(0).all() and steps["t72_pass"].isin([True, False]).all()
     levels = pd.read_csv(report / "levels.csv", index_col=0)
     assert list(levels.columns) == ["climb", "cruise", "descent", "approach"]
@@ -127,15 +129,18 @@ def test_a_claim_on_a_native_only_signal_says_so_on_jsbsim(tmp_path):
 
 
 def _assert_no_undefined_pass(metrics: pd.DataFrame) -> None:
-    """A Table 7.2 pass needs a steady state and every item evaluated (peak time: or no distinct peak)."""
-    passed = metrics[metrics["t72_pass"].astype(bool)]
+    """A Table 7.2 pass needs a steady state and every item evaluated (peak time: or no distinct peak); a verdict
+    not graded (the run left the model's validity inside the window) is empty, with its reason."""
+    passed = metrics[metrics["t72_pass"] == True]  # noqa: E712  (empty: not graded)
     assert passed["settled"].astype(bool).all()
     for column in ("delay_time_ss_s", "rise_time_ss_s", "settling_time_5pct_ss_s", "overshoot_ss_pct"):
         assert passed[column].notna().all(), column
     no_peak = passed["peak_time_ss_s"].isna()
     assert (passed.loc[no_peak, "overshoot_ss_pct"] <= 5.0).all()
-    failed = metrics[~metrics["t72_pass"].astype(bool)]
+    failed = metrics[metrics["t72_pass"] == False]  # noqa: E712
     assert (failed["t72_reason"].fillna("") != "").all()
+    not_graded = metrics[metrics["t72_pass"].isna()]
+    assert not_graded["t72_reason"].astype(str).str.contains("left the model's validity").all()
 
 
 def test_verdicts_need_every_criterion(report):
@@ -145,11 +150,14 @@ def test_verdicts_need_every_criterion(report):
     steps = metrics[metrics["scenario"] == "q-step"]
     assert (steps["window_s"] == 10.0).all() and steps["long_window_s"].eq(29.0).all()
     assert steps["civil_window_s"].eq(25.0).all()  # the 20 s limit and its 5 s dwell
-    # a run that left the model's validity (or stopped) passes nothing over a window it left in
+    # a run that left the model's validity inside a window is not graded over it (empty, and says when); one that
+    # stopped inside it fails; neither passes
     left = steps[steps["status"] != "ok"]
-    assert len(left) and not left["long_t72_pass"].astype(bool).any() and not left["long_sse_pass"].astype(bool).any()
+    assert len(left) and not (left["long_t72_pass"] == True).any() and not (left["long_sse_pass"] == True).any()  # noqa: E712
+    outside = left[left["status"] == "outside-model"]
+    assert outside["long_t72_pass"].isna().all() and outside["long_t72_reason"].str.contains("left the model").all()
     pulses = metrics[metrics["scenario"] == "q-pulse"]
-    assert not pulses["civil_pass"].astype(bool).any() and pulses["civil_reason"].str.startswith("not graded").all()
+    assert pulses["civil_pass"].isna().all() and pulses["civil_reason"].str.startswith("not graded").all()
     page = (report / "report.md").read_text()
     assert "How the verdicts are defined" in page and "full equations" in page and "cruise-ch8" in page
 

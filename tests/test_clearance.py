@@ -50,7 +50,9 @@ def test_clear_refuses_bad_input_before_any_work(capsys):
                             (["--uncertainty", "Mq=2"], "give a fraction above 0 and below 1"),
                             (["--uncertainty", "Mxx=0.1"], "NAME one of"),
                             (["--criteria", "looks"], "--criteria names 'looks'"),
-                            (["--budget", "5"], "--budget 5 is not accepted")):
+                            (["--budget", "5"], "--budget 5 is too small for these criteria"),
+                            (["--budget", "0"], "--budget 0 is not accepted"),
+                            (["--criteria", "tracking_error,tracking_error"], "names tracking_error twice")):
         assert main(["clear", "--controller", "do-smc-p", *arguments]) == 2
         assert says in capsys.readouterr().err
 

@@ -247,30 +247,39 @@ def test_knife_edges_list_the_values_within_their_margin_of_the_limit():
 
 def test_the_civil_window_contains_the_20_s_limit_and_its_dwell():
     """A first-order response whose 1 % settling is 10.4 s in closed form (tau ln 100; its rise tau ln 9 = 4.96 s):
-    it has not settled within 10 s of the step, and meets the civil requirement over the civil window."""
+    it has not settled within 10 s of the step, and meets the civil requirement over the civil window (the thesis
+    sheet's 20 s limit and its 5 s dwell); a run that ends before the window's end is not graded on it."""
 
     import pandas as pd
 
-    from harness.assess.grading import _civil, civil_window_s
     from harness.flight_points import point_by_name
     from harness.scenarios import scenario_by_name
+    from harness.specs import Case, builtin_sheets, grade_case
+    from harness.specs.grade import window_of
 
+    thesis = builtin_sheets()["thesis"]
     scenario = scenario_by_name("q-step")
     tau_s = 10.4 / math.log(100.0)
-    t = np.arange(0.0, 30.0 + 1e-9, 0.01)
     amplitude = scenario.amplitude_rad()
-    q = np.where(t >= 1.0, amplitude * (1.0 - np.exp(-(t - 1.0) / tau_s)), 0.0)
-    data = pd.DataFrame({"time_s": t, "q_rad_s": q, "q_cmd_rad_s": np.where(t >= 1.0, amplitude, 0.0),
-                         "elevator_rad": np.zeros_like(t)})
-    window = civil_window_s(scenario, 30.0)
-    assert window == (1.0, 1.0 + criteria.CIVIL_SETTLING_TIME_S + criteria.CIVIL_DWELL_S)
-    cruise = point_by_name("cruise")
-    assert _civil(data, scenario, cruise, window).passed
-    ten_s = _civil(data, scenario, cruise, (1.0, 11.0), whole=False)
-    assert ten_s.items == {"rise_time": True, "settling_time_1pct": False, "overshoot": True}
-    short = _civil(data, scenario, cruise, (1.0, 11.0))
-    assert not short.passed and "needs 25 s" in short.reason
-    assert civil_window_s(scenario_by_name("q-pulse"), 20.0) is None
+
+    def case(duration_s):
+        t = np.arange(0.0, duration_s + 1e-9, 0.01)
+        q = np.where(t >= 1.0, amplitude * (1.0 - np.exp(-(t - 1.0) / tau_s)), 0.0)
+        zero = np.zeros_like(t)
+        data = pd.DataFrame({"time_s": t, "q_rad_s": q, "q_cmd_rad_s": np.where(t >= 1.0, amplitude, 0.0),
+                             "elevator_rad": zero, "alpha_rad": zero, "beta_rad": zero})
+        return Case(data, scenario, point_by_name("cruise"), "cruise")
+
+    civil = ["civil_rise_time", "civil_settling_time", "civil_overshoot"]
+    assert window_of(thesis.specs["civil_settling_time"], thesis, case(30.0)) == (
+        1.0, 1.0 + criteria.CIVIL_SETTLING_TIME_S + criteria.CIVIL_DWELL_S)
+    whole = {v.spec: v for v in grade_case(case(30.0), thesis.subset(civil))}
+    assert all(v.verdict == "pass" for v in whole.values())
+    assert whole["civil_settling_time"].value == pytest.approx(10.4, abs=0.01)
+    ten_s = {v.spec: v.verdict for v in grade_case(case(30.0), thesis.subset(civil, "campaign"))}
+    assert ten_s == {"civil_rise_time": "pass", "civil_settling_time": "fail", "civil_overshoot": "pass"}
+    short = grade_case(case(11.0), thesis.subset(civil))
+    assert {v.verdict for v in short} == {"not-graded"} and "before this spec's window ends" in short[0].reason
 
 
 @pytest.mark.parametrize(("printed", "tolerance"), [("2", 0.5), ("1.5", 0.05), ("0.356", 0.0005), ("0.0633", 0.00005),

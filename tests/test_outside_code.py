@@ -75,7 +75,7 @@ def _left_behind() -> list[str]:
 @pytest.mark.parametrize("command", [["run", "--scenario", "q-step", "--duration-s", "2", "--out", "out"],
                                      ["margins", "--out", "out"], ["tune", "--param", "K=0.1:1", "--budget", "10"],
                                      ["crosscheck", "--point", "cruise", "--scenario", "q-step", "--out", "out"],
-                                     ["clear", "--budget", "20", "--out", "out"]],
+                                     ["clear", "--budget", "80", "--out", "out"]],
                          ids=["run", "margins", "tune", "crosscheck", "clear"])
 def test_a_plug_in_that_ends_its_process_at_import_ends_the_command_in_one_sentence(tmp_path, command, how):
     done = _harness(tmp_path, how, command[0], "--controller", "bad.py:Bad", *command[1:])

@@ -153,7 +153,13 @@ def test_assess_takes_an_outside_controller_by_any_path_and_gives_it_its_own_row
     assert main(["assess", "--controller", EXAMPLE_FILE, "--out", str(out), "--quiet"]) == 0
     assert not [p.name for p in out.iterdir() if ":" in p.name]
     levels = pd.read_csv(out / "levels.csv", index_col=0)
-    assert EXAMPLE_FILE in levels.index and levels.loc[EXAMPLE_FILE].between(1, 4).all()
+    mine = levels.loc[EXAMPLE_FILE]  # a level at each point, or none where its equivalent system grades nothing
+    assert EXAMPLE_FILE in levels.index and len(mine) == 4 and (mine.between(1, 4) | mine.isna()).all()
+    verdicts = pd.read_csv(out / "verdicts.csv")  # its every spec on both sheets, and its margins on the hard specs
+    own = verdicts[verdicts["controller"] == EXAMPLE_FILE]
+    assert set(own["sheet"]) == {"handling", "thesis"} and set(own["point"]) == {"climb", "cruise", "descent", "approach"}
+    hard = verdicts[(verdicts["controller"] == "LQRPitchRate (outside)") & (verdicts["class"] == "hard")]
+    assert set(hard["spec"]) == {"gain_margin_upper", "gain_margin_lower", "delay_margin"} and len(hard) == 3 * 4
     card = pd.read_csv(out / "scorecard.csv")
     assert sorted(set(card["series"])) == ["LQRPitchRate (outside)", "do-smc-p"]
     margins = pd.read_csv(out / "margins.csv")  # its own margins, named as the scorecard names it

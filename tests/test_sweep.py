@@ -204,14 +204,16 @@ def test_a_raising_controller_fails_its_cases_and_the_sweep_goes_on(tmp_path):
 
 def test_histories_are_stored_when_asked(tmp_path):
     text = SPEC.replace("[uncertainty]", "[output]\nhistories = true\nlevels = true\n\n[uncertainty]")
-    spec = load_spec(write_spec(tmp_path, text))
+    # long enough for the equivalent system's 10 s fit window (the handling sheet's loes_fit_window_s)
+    spec = load_spec(write_spec(tmp_path, text.replace("duration_s = 3.0", "duration_s = 11.5")))
     results = run_sweep(spec, tmp_path / "out", workers=1, quiet=True)
     histories = pd.concat([pd.read_parquet(p) for p in (tmp_path / "out" / "histories").glob("*.parquet")])
     assert set(histories["key"]) == set(results["key"])
     assert {"time_s", "q_rad_s", "elevator_rad", "theta_rad"} <= set(histories.columns)
-    # a level wherever the equivalent system is valid (equivalent_systems.equivalent_system_validity), none
-    levels = results["short_period_level"]
-    assert (levels.between(1, 4) | levels.isna()).all() and levels.notna().mean() > 0.8
+    # a level wherever the equivalent system grades (harness.specs.grade), none with the reason where it does not
+    levels, notes = results["short_period_level"], results["short_period_note"].fillna("")
+    assert (levels.between(1, 4) | levels.isna()).all() and levels.notna().any()
+    assert (notes[levels.isna()] != "").all() and (notes[levels.notna()] == "").all()
 
 
 def test_a_gain_grid_runs_in_one_unit_with_the_numbers_of_each_value_alone():

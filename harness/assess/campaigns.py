@@ -33,10 +33,13 @@ from harness.flight_points import CHAPTER_8_POINTS, THESIS_POINTS, FlightPoint, 
 from harness.results import Result, result_metrics
 from harness.runner import CASE_TIME_LIMIT_S, Group, simulate, simulate_groups
 from harness.scenarios import scenario_by_name
+from harness.specs.sheet import builtin_constant
 
 FOUR_POINTS = tuple(THESIS_POINTS)  # thesis Table 7.3
 (CHAPTER_8_CRUISE,) = CHAPTER_8_POINTS  # thesis 8.2.2-8.2.3
-STEP_WINDOW_S = 10.0  # graded window after a step where the thesis states none (module docstring)
+# graded window after a step where the thesis states none (module docstring): the thesis sheet's figure_window_s
+STEP_WINDOW_S = builtin_constant("figure_window_s")
+FIGURE_WINDOW = "figure"  # a campaign graded over the thesis sheet's figure_window_s after the step
 APPENDIX_C_POINTS = ("FC5", "FC6", "FC7", "FC8", "FC9", "FC10")
 
 
@@ -63,18 +66,29 @@ class Campaign:
     extra_truth: str | None = None  # and the true value to draw beside it
     # graded window after the step (s; None: the whole run) and where it comes from; pulses are graded
     # over their plateau whatever this says
-    window_s: float | None = STEP_WINDOW_S
+    window_s: float | str | None = FIGURE_WINDOW
     window_source: str = "not stated by the thesis; 10 s matches its 9.6.1 steady-state errors"
     small_multiples: str | None = None  # a series parameter whose values get a row of panels each
 
 
-def graded_window_s(campaign: Campaign, scenario, duration_s: float) -> tuple[float, float]:
+def graded_window_s(campaign: Campaign, scenario, duration_s: float,
+                    figure_window_s: float = STEP_WINDOW_S) -> tuple[float, float]:
     """The interval a campaign's response is graded over: a pulse's plateau, else the campaign's window
-    after the step (the whole run when it has none)."""
+    after the step (``figure_window_s``, the thesis sheet's, where the thesis states none; the whole run when the
+    campaign has none)."""
     start = scenario.params["start_s"]
     if scenario.shape == "pulse" or campaign.window_s is None:
         return scenario.metric_window_s(duration_s)
-    return start, min(start + campaign.window_s, duration_s)
+    length = figure_window_s if campaign.window_s == FIGURE_WINDOW else campaign.window_s
+    return start, min(start + length, duration_s)
+
+
+def window_length_s(campaign: Campaign, sheet=None) -> float | None:
+    """How long after the step a campaign's steps are graded (None: the whole run), ``sheet``'s figure window where
+    the campaign states none (default the thesis sheet's)."""
+    if campaign.window_s == FIGURE_WINDOW:
+        return STEP_WINDOW_S if sheet is None else sheet.constant("figure_window_s")
+    return campaign.window_s
 
 
 def _s(label, controller, scenario, points, turbulence=False, **params) -> Series:
@@ -322,20 +336,24 @@ def run_campaigns(names, make_backend: Callable, seed: int = 0, progress: Callab
     return runs
 
 
-def graded_cases(names, runs: CampaignRuns):
+def graded_cases(names, runs: CampaignRuns, sheet=None):
     """Every campaign x series x point, in order: (its row: status, the graded window in s after the step
-    and every metric of the response over it, ``graded_window_s``; and what it was computed from: the
-    campaign, series, scenario, result and window)."""
+    and every metric of the response over it, ``graded_window_s``, read by ``sheet``'s rules (default the
+    thesis sheet's); and what it was computed from: the campaign, series, scenario, result and window)."""
+    from harness.metrics import DEFAULT_RULES, ResponseRules
+
+    rules = DEFAULT_RULES if sheet is None else ResponseRules.of(sheet)
+    figure_window_s = STEP_WINDOW_S if sheet is None else sheet.constant("figure_window_s")
     for name in names:
         campaign = CAMPAIGNS[name]
         for series in campaign.series:
             scenario = scenario_by_name(series.scenario)
             for point_name, result in zip(series.points, runs.results[series.key()]):
-                window = graded_window_s(campaign, scenario, result.metadata["duration_s"])
+                window = graded_window_s(campaign, scenario, result.metadata["duration_s"], figure_window_s)
                 row = {"campaign": name, "series": series.label, "controller": series.controller,
                        "scenario": series.scenario, "point": point_name, "status": result.status,
                        "window_s": window[1] - window[0],
-                       **result_metrics(result.data, scenario, result.metadata["duration_s"], window)}
+                       **result_metrics(result.data, scenario, result.metadata["duration_s"], window, rules)}
                 yield row, (campaign, series, scenario, result, window)
 
 

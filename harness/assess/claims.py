@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from harness.assess.campaigns import APPENDIX_C_POINTS, CAMPAIGNS, CHAPTER_8_CRUISE, FOUR_POINTS, CampaignRuns
+from harness.assess.campaigns import APPENDIX_C_POINTS, CAMPAIGNS, CHAPTER_8_CRUISE, FOUR_POINTS, STEP_WINDOW_S, CampaignRuns
 from harness.assess.claim_table import (  # noqa: F401  printed_tolerance importable from here too
     ALMOST_NONE_PCT, ALMOST_NONE_RULE, COLUMNS, SMALL_ERROR_PCT, SMALL_ERROR_RULE, ClaimTable, printed_tolerance,
 )
@@ -125,7 +125,7 @@ def _chapter_7(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
         growth = []
         for kind in ("P", "PI", "RQ", "TRACKING"):
             data = _result(runs, "ndi-lateral", f"{kind} r", "cruise").data
-            window_end = 1.0 + CAMPAIGNS["ndi-lateral"].window_s
+            window_end = 1.0 + STEP_WINDOW_S
             t, r = data["time_s"].to_numpy(), data["r_rad_s"].to_numpy()
             end, two_before = np.interp(window_end, t, r), np.interp(window_end - 2.0, t, r)
             growth.append(abs(end - data["r_cmd_rad_s"].iloc[-1]) - abs(two_before - data["r_cmd_rad_s"].iloc[-1]))

@@ -7,66 +7,151 @@ instead of gridding the space. Here:
 
 - the space: Mach and altitude over a box of the data envelope, each named derivative scaled within
   +-FRACTION (the sweeps' uncertainty model), and the turbulence seed when turbulence is on;
-- the criteria (``CRITERIA``): each verdict the assessment grades on a pitch-rate step, as a signed margin to
-  its limit in its own unit (negative: violated), a response without the metric (no steady state, no rise)
-  counting as the limit's whole value violated (the steady-state error: that, or its own excess if larger); a run
-  that stops violates every criterion so;
+- the criteria: specs of a specification sheet (harness.specs; by default every spec of the handling sheet the
+  step is graded on), or the names clear has always taken (``ALIASES``), each graded exactly as the assessment
+  grades it (harness.specs.grade_case) and searched on its design margin (negative: violated): a run that stops
+  inside a spec's window takes the sheet's worst margin, one that leaves the model's validity there is not graded
+  on it (``NOT_GRADED_MARGIN`` in the search; the validity is a criterion of its own, ``model_validity``);
 - the search: scipy's differential evolution (a global, derivative-free, population method: the margins are
   non-smooth and switch as a verdict's regime changes, and a whole generation flies as one lockstep batch of the
   native plant), one search per criterion with its share of the budget, every case's margins of every
   criterion kept, its first generation a Latin hypercube holding the envelope's four corners, then a local
   refinement round around each criterion's worst case (a step of 5 % of each range either way along every axis,
-  and each axis's bounds); the budget is counted in closed-loop runs, and everything follows from the seed. A
-  search finds worst cases; it proves nothing (docs/clearance.md).
+  and each axis's bounds); the budget is counted in closed-loop runs and never exceeded (``plan``: the worst
+  cases' reproductions counted in it), and everything follows from the seed. A search finds worst cases; it
+  proves nothing (docs/clearance.md).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from types import SimpleNamespace
 
 import numpy as np
 
-from harness.assess import criteria
-from harness.assess.campaigns import STEP_WINDOW_S  # Table 7.2's items over the window the campaigns grade
-from harness.assess.grading import _equivalent_system, civil_window_s
 from harness.flight_points import FlightPoint
-from harness.results import result_metrics
+from harness.specs import Case, builtin_sheets, grade_case, grade_values
 
-# criterion -> (limit, unit, what it is): a margin is limit - value for an upper limit
-CRITERIA = {
-    "delay_time_ss_s": (criteria.TABLE_7_2_LIMITS["delay_time_ss_s"], "s", "Table 7.2 delay time"),
-    "rise_time_ss_s": (criteria.TABLE_7_2_LIMITS["rise_time_ss_s"], "s", "Table 7.2 rise time"),
-    "settling_time_5pct_ss_s": (criteria.TABLE_7_2_LIMITS["settling_time_5pct_ss_s"], "s", "Table 7.2 settling"),
-    "overshoot_ss_pct": (criteria.TABLE_7_2_LIMITS["overshoot_ss_pct"], "%", "Table 7.2 overshoot"),
-    "steady_state_error_pct": (criteria.STEADY_STATE_ERROR_LIMIT_PCT, "%", "|steady-state error|, whole run"),
-    "civil_overshoot_pct": (None, "%", "civil overshoot (5 % above 305 m, 30 % below)"),
-    "short_period_level": (1.0, "level", "MIL-F-8785C short-period level (margin 1 - level)"),
-    "roll_mode_level": (1.0, "level", "MIL-F-8785C roll-mode level of the equivalent roll mode (margin 1 - level)"),
-    "dutch_roll_level": (1.0, "level", "MIL-F-8785C Dutch-roll level of the equivalent system (margin 1 - level)"),
+# the criteria clear has taken by name since its first version, each now one spec of a sheet or the worst of
+# several (a mode's level): name -> (sheet, specs)
+ALIASES = {
+    "delay_time_ss_s": ("thesis", ("t72_delay_time",)), "rise_time_ss_s": ("thesis", ("t72_rise_time",)),
+    "settling_time_5pct_ss_s": ("thesis", ("t72_settling_time",)), "overshoot_ss_pct": ("thesis", ("t72_overshoot",)),
+    "steady_state_error_pct": ("thesis", ("steady_state_error",)), "civil_overshoot_pct": ("thesis", ("civil_overshoot",)),
+    "short_period_level": ("handling", ("sp_damping", "sp_cap", "sp_delay")),
+    "roll_mode_level": ("handling", ("roll_mode",)),
+    "dutch_roll_level": ("handling", ("dutch_roll_zeta", "dutch_roll_zeta_omega", "dutch_roll_omega")),
+    "gain_margin_upper_db": ("handling", ("gain_margin_upper",)),
+    "gain_margin_lower_db": ("handling", ("gain_margin_lower",)),
+    "delay_margin_s": ("handling", ("delay_margin",)),
 }
-# the level each step is graded by (the assessment's, harness.assess.grading), and the actuator its loop breaks at
+MARGIN_NAMES = ("gain_margin_upper_db", "gain_margin_lower_db", "delay_margin_s")
+# the level each step is graded by (the assessment's), and the actuator its loop breaks at
 LEVELS = {"q-step": "short_period_level", "p-step": "roll_mode_level", "r-step": "dutch_roll_level"}
 CHANNEL_OF = {"q-step": "elevator", "p-step": "aileron", "r-step": "rudder"}
+# a case a criterion does not grade (it left the model's validity inside the window, or its equivalent system
+# grades nothing) enters the search as this margin: as well met as a margin is written (harness.specs.judge);
+# the model's validity is a criterion of its own (model_validity), searched when asked for
+NOT_GRADED_MARGIN = 10.0
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """What clear searches the worst case of: a spec of a sheet, or the worst of several (``name`` an alias)."""
+
+    name: str
+    sheet: str
+    specs: tuple[str, ...]
+
+    @property
+    def margins(self) -> bool:
+        """Whether it is a stability margin: a margin search a case."""
+        return "margins" in builtin_sheets()[self.sheet].specs[self.specs[0]].manoeuvre
+
+    def describe(self, sheets=None) -> dict:
+        """Its limit (the Level 1 boundary or the limit, in the spec's own unit), unit and what it is."""
+        spec = (sheets or builtin_sheets())[self.sheet].specs[self.specs[0]]
+        bounds = spec.boundaries_for("B")
+        limit = bounds.get("limit", bounds.get("L1")) if bounds else None
+        what = "; ".join((sheets or builtin_sheets())[self.sheet].specs[s].criterion for s in self.specs)
+        return {"limit": limit, "unit": "design margin", "what": f"{what} ({self.sheet} sheet)"}
+
+
+def resolve_criteria(text: str | None, scenario_name: str, sheet_name: str = "handling", sheets=None) -> list[Criterion]:
+    """--criteria's names (an alias, SPEC of ``sheet_name`` or SHEET:SPEC; 'margins' the three stability margins),
+    each once; by default every spec of ``sheet_name`` the step is graded on, check-only specs left out."""
+    from harness.errors import HarnessError
+
+    sheets = sheets or builtin_sheets()
+    sheet = sheets[sheet_name]
+    if not text:
+        return [Criterion(spec.id, sheet_name, (spec.id,)) for spec in sheet.specs.values()
+                if scenario_name in spec.manoeuvre and spec.spec_class != "check-only" and spec.window != "none"]
+    words = [w.strip() for w in text.split(",")]
+    names = [n for w in words for n in (MARGIN_NAMES if w == "margins" else (w,))]
+    chosen: list[Criterion] = []
+    for name in names:
+        if name in ALIASES:
+            on, ids = ALIASES[name]
+            criterion = Criterion(name, on, ids)
+        else:
+            on, _, spec_id = name.rpartition(":")
+            on = on or sheet_name
+            if on not in sheets or spec_id not in sheets[on].specs:
+                accepted = sorted({*ALIASES, "margins", *sheet.specs})
+                raise HarnessError(f"--criteria names '{name}'; accepted: {', '.join(accepted)} (or SHEET:SPEC, "
+                                   "b747-harness specs lists them).")
+            criterion = Criterion(name, on, (spec_id,))
+        if any(c.name == criterion.name for c in chosen):
+            raise HarnessError(f"--criteria names {name} twice; give each criterion once.")
+        spec = sheets[criterion.sheet].specs[criterion.specs[0]]
+        if not criterion.margins and scenario_name not in spec.manoeuvre:
+            raise HarnessError(f"--criteria {name} is not graded on a {scenario_name}; it is graded on "
+                               f"{', '.join(spec.manoeuvre)}.")
+        chosen.append(criterion)
+    if not chosen:
+        raise HarnessError("--criteria names nothing; give criteria, comma-separated.")
+    return chosen
 
 
 def criteria_for(scenario_name: str) -> list[str]:
-    """The criteria a step is graded on: Table 7.2's, the error's, the civil overshoot's and its own level."""
-    return [name for name in CRITERIA if not name.endswith("_level") or name == LEVELS[scenario_name]]
-# --criteria margins: the nonlinear gain margins (harness.assess.margins, the loop broken at the elevator), each
-# against MIL-F-9490D's 6 dB (as the field cites it; with 45 deg of phase, which a nonlinear search has not):
-# margin = upper GM - 6 dB, and -6 dB - lower GM; a loop that already fails unaltered counts as violating each by
-# its limit, one that holds over the whole searched range (+-40 dB, 3 s) as the range's end
-# and the delay margin against 0.10 s, our limit: the loop holds with as much added pure delay as MIL-F-8785C's
-# Table XIV allows a Level 1 aircraft's equivalent delay (no standard states a delay margin)
-MARGIN_CRITERIA = {
-    "gain_margin_upper_db": (6.0, "dB", "nonlinear gain margin above 1 (MIL-F-9490D: 6 dB)"),
-    "gain_margin_lower_db": (-6.0, "dB", "nonlinear gain margin below 1 (MIL-F-9490D: -6 dB)"),
-    "delay_margin_s": (0.10, "s", "nonlinear delay margin (ours: 0.10 s, Table XIV's Level 1 delay)"),
-}
+    """The names a step is searched on by default: the handling sheet's specs it is graded on."""
+    return [c.name for c in resolve_criteria(None, scenario_name)]
+
+
+def _worst_of(verdicts) -> float | None:
+    margins = [v.margin for v in verdicts if v.graded and v.margin is not None]
+    return min(margins) if margins else None
+
+
+def margins_of(result, scenario, point: FlightPoint, criteria: list[Criterion], sheets=None) -> dict[str, float | None]:
+    """Each criterion's design margin for one run, graded as the assessment grades it (harness.specs.grade_case: a
+    stop inside a spec's window takes the sheet's worst margin; a case that left the model's validity there is not
+    graded on it, None)."""
+    sheets = sheets or builtin_sheets()
+    flown = Case.of(result, scenario, point.label)
+    needed: dict[str, set] = {}
+    for c in criteria:
+        needed.setdefault(c.sheet, set()).update(c.specs)
+    by_sheet = {name: {v.spec: v for v in grade_case(flown, sheets[name].subset(ids))} for name, ids in needed.items()}
+    return {c.name: _worst_of([by_sheet[c.sheet][s] for s in c.specs if s in by_sheet[c.sheet]]) for c in criteria}
+
+
+def objective_margin(margin: float | None) -> float:
+    """A margin as the search minimises it (NOT_GRADED_MARGIN for a case the criterion does not grade)."""
+    return NOT_GRADED_MARGIN if margin is None or (isinstance(margin, float) and math.isnan(margin)) else margin
+
+
+def worst(records: list[dict], criterion: str) -> dict | None:
+    """The record with the criterion's lowest graded margin (the first such, in the order flown); None when no
+    record grades it."""
+    graded = [r for r in records if r["margins"].get(criterion) is not None]
+    return min(graded, key=lambda r: r["margins"][criterion]) if graded else None
+
+
 LOCAL_STEP = 0.05  # the local refinement's step, a fraction of each dimension's range
-MARGIN_RUNS_PER_CASE = 40  # about what one case's margin search flies (3 rounds of some 13 trials)
+MARGIN_RUNS_PER_CASE = 40  # the most one case's margin search flies: 1 + 3 x 5 in its first round, 3 x 4 in each of two more
+SMALLEST_POPULATION = 5  # scipy's differential evolution takes no smaller population
 
 
 @dataclass(frozen=True)
@@ -91,70 +176,47 @@ class Space:
                 "seed": int(x[2 + len(names)] * 1_000_000) if self.turbulence else None}
 
 
-def margins_of(result, scenario, point: FlightPoint) -> dict[str, float]:
-    """Each criterion's signed margin for one run (``CRITERIA``); a run that stopped violates them all by their
-    limits' values."""
-    start = scenario.params["start_s"]
-    duration = result.metadata["duration_s"]
-    if result.stop or result.status not in ("ok", "outside-model"):
-        return {name: -(limit or 30.0) for name, (limit, _, _) in CRITERIA.items()}
-    window = result_metrics(result.data, scenario, duration, (start, start + STEP_WINDOW_S))
-    whole = result_metrics(result.data, scenario, duration)
-    margins = {}
-    for name in ("delay_time_ss_s", "rise_time_ss_s", "settling_time_5pct_ss_s", "overshoot_ss_pct"):
-        limit = CRITERIA[name][0]
-        value = window[name] if window["settled"] else None
-        margins[name] = limit - value if value is not None else -limit
-    error, limit = whole["steady_state_error_pct"], criteria.STEADY_STATE_ERROR_LIMIT_PCT
-    # without a steady state the error is violated by at least the limit's whole value, more if it is larger
-    margins["steady_state_error_pct"] = (-limit if error is None else limit - abs(error) if whole["settled"]
-                                         else min(limit - abs(error), -limit))
-    civil = civil_window_s(scenario, duration)
-    civil_metrics = result_metrics(result.data, scenario, duration, civil)
-    overshoot_limit = criteria.civil_overshoot_limit_pct(point.altitude_ft)
-    overshoot = civil_metrics["overshoot_pct"]
-    margins["civil_overshoot_pct"] = overshoot_limit - overshoot if overshoot is not None else -overshoot_limit
-    d = result.data
-    inside = (d["time_s"] >= start) & (d["time_s"] <= start + STEP_WINDOW_S)
-    key = LEVELS[scenario.name]
-    grade = _equivalent_system(SimpleNamespace(turbulence=False, scenario=scenario.name), point, point.label, d,
-                               inside, scenario.amplitude_rad(), scenario.tracking.signal)
-    level = grade.get(key)
-    margins[key] = 1.0 - level if level is not None and not math.isnan(level) else -3.0
-    return {name: float(value) for name, value in margins.items()}
+def _criteria(names, scenario_name: str, sheets=None) -> list[Criterion]:
+    """Criteria from names or Criterion objects; by default the step's aliases and the handling sheet's specs."""
+    if names is None:
+        aliases = [n for n, (on, ids) in ALIASES.items() if n not in MARGIN_NAMES
+                   and scenario_name in builtin_sheets()[on].specs[ids[0]].manoeuvre]
+        names = [*aliases, *criteria_for(scenario_name)]
+    return [n if isinstance(n, Criterion) else resolve_criteria(n, scenario_name, sheets=sheets)[0] for n in names]
 
 
-def worst(records: list[dict], criterion: str) -> dict:
-    """The record with the criterion's lowest margin (the first such, in the order flown)."""
-    return min((r for r in records if criterion in r["margins"]), key=lambda r: r["margins"][criterion])
-
-
-def evaluate_margins(make_controller, space: Space, xs: np.ndarray, channel: str = "elevator") -> list[dict]:
+def evaluate_margins(make_controller, space: Space, xs: np.ndarray, channel: str = "elevator", criteria=None,
+                     sheets=None) -> list[dict]:
     """Every case of ``xs`` a nonlinear margin search of its own (all of a round's trials one lockstep batch,
-    harness.assess.margins.search_margins), graded against MARGIN_CRITERIA: one record a case, its ``runs``
-    the closed-loop runs it cost."""
-    from harness.assess.margins import SEARCH_RANGE_DB, Search, search_margins
+    harness.assess.margins.search_margins), graded on the sheet's margin specs as the assessment grades them
+    (harness.assess.grading.margins_verdicts): one record a case, its ``runs`` the closed-loop runs it cost."""
+    from harness.assess.margins import DELAY_LIMIT_S, SEARCH_RANGE_DB, Search, search_margins
     from harness.backend import make_backend
     from harness.flight_points import point_at
 
+    sheets = sheets or builtin_sheets()
+    criteria = [c for c in _criteria(criteria or list(MARGIN_NAMES), "q-step", sheets) if c.margins]
     cases = [space.case(x) for x in xs]
     searches = [Search("cleared", make_controller, point_at(c["mach"], c["altitude_ft"]), channel,
                        tuple(sorted(c["scales"].items()))) for c in cases]
     flown: list[int] = []
     answers = search_margins(searches, lambda **options: make_backend("native", **options), flown)
     records = []
-    from harness.assess.margins import DELAY_LIMIT_S
-
-    (upper_limit, *_), (lower_limit, *_), (delay_limit, *_) = MARGIN_CRITERIA.values()
-    for case, answer in zip(cases, answers):
+    for case, search, answer in zip(cases, searches, answers):
+        notes = None
         if isinstance(answer, str):  # fails unaltered
-            margins = {name: -abs(limit) for name, (limit, _, _) in MARGIN_CRITERIA.items()}
+            values, notes = {}, dict.fromkeys(("gain_margin_upper_db", "gain_margin_lower_db", "delay_margin_s"),
+                                              f"unaltered, {answer}")
         else:
             upper, lower = answer["gain_margin_db"]["upper"], answer["gain_margin_db"]["lower"]
             delay = answer["delay_margin_s"]
-            margins = {"gain_margin_upper_db": (SEARCH_RANGE_DB if upper is None else upper) - upper_limit,
-                       "gain_margin_lower_db": lower_limit - (-SEARCH_RANGE_DB if lower is None else lower),
-                       "delay_margin_s": (DELAY_LIMIT_S if delay is None else delay) - delay_limit}
+            values = {"gain_margin_upper_db": SEARCH_RANGE_DB if upper is None else upper,
+                      "gain_margin_lower_db": -SEARCH_RANGE_DB if lower is None else lower,
+                      "delay_margin_s": DELAY_LIMIT_S if delay is None else delay}
+        margins = {}
+        for c in criteria:
+            verdicts = grade_values(values, sheets[c.sheet].subset(c.specs), "margins", search.point.label, notes=notes)
+            margins[c.name] = _worst_of(verdicts)
         records.append({"case": case, "margins": margins, "runs": sum(flown) / max(len(cases), 1)})
     return records
 
@@ -164,27 +226,29 @@ CLIENT: list = []  # a Dask client a generation is dealt over instead (b747-harn
 SHARED_CASES = 16  # a batch of at least this many cases is dealt over the cores
 
 
-def evaluate(make_controller, space: Space, scenario, xs: np.ndarray, keep_runs: bool = True) -> list[dict]:
+def evaluate(make_controller, space: Space, scenario, xs: np.ndarray, keep_runs: bool = True, criteria=None,
+             sheets=None) -> list[dict]:
     """Every case of ``xs`` (rows: vectors of the space) flown in lockstep batches of the native plant, one a
-    core (each case's numbers those it has alone), and graded: one record a case, with its case, its margins
-    and (``keep_runs``) its run."""
+    core (each case's numbers those it has alone), and graded on ``criteria`` (default ``_criteria``'s): one record
+    a case, with its case, its margins and (``keep_runs``) its run."""
     from harness.parallel import cores, map_forked, shares
 
+    criteria = _criteria(criteria, scenario.name, sheets)
     workers = WORKERS[0] if WORKERS else cores()
     if CLIENT:  # one share a worker of the cluster, each a lockstep batch
         client = CLIENT[0]
         parts = shares(list(xs), max(len(client.scheduler_info()["workers"]), 1))
-        futures = [client.submit(_evaluate, make_controller, space, scenario, np.array(part), keep_runs, pure=False)
-                   for part in parts]
+        futures = [client.submit(_evaluate, make_controller, space, scenario, np.array(part), keep_runs, criteria,
+                                 sheets, pure=False) for part in parts]
         return [record for answer in client.gather(futures) for record in answer]
     if workers > 1 and len(xs) >= SHARED_CASES:
-        answers = map_forked(lambda share: _evaluate(make_controller, space, scenario, np.array(share), keep_runs),
-                             shares(list(xs), workers), workers)
+        answers = map_forked(lambda share: _evaluate(make_controller, space, scenario, np.array(share), keep_runs,
+                                                     criteria, sheets), shares(list(xs), workers), workers)
         return [record for answer in answers for record in answer]
-    return _evaluate(make_controller, space, scenario, np.asarray(xs), keep_runs)
+    return _evaluate(make_controller, space, scenario, np.asarray(xs), keep_runs, criteria, sheets)
 
 
-def _evaluate(make_controller, space: Space, scenario, xs: np.ndarray, keep_runs: bool) -> list[dict]:
+def _evaluate(make_controller, space: Space, scenario, xs: np.ndarray, keep_runs: bool, criteria, sheets) -> list[dict]:
     from harness.backend import make_backend
     from harness.flight_points import point_at
     from harness.plant.aircraft_data import TABLE_QUANTITIES
@@ -201,44 +265,75 @@ def _evaluate(make_controller, space: Space, scenario, xs: np.ndarray, keep_runs
     options = {"turbulence": "moderate", "case_seeds": [c["seed"] for c in cases]} if space.turbulence else {}
     backend = make_backend("native", derivative_scales=scales, **options)
     results = simulate(backend, make_controller(), scenario, points)
-    return [{"case": c, "margins": margins_of(r, scenario, p), **({"result": r} if keep_runs else {})}
+    return [{"case": c, "margins": margins_of(r, scenario, p, criteria, sheets), **({"result": r} if keep_runs else {})}
             for c, p, r in zip(cases, points, results)]
 
 
-def search(make_controller, space: Space, scenario, budget: int, seed: int, names: list[str]) -> dict:
-    """Each criterion's worst case (``names``) found by differential evolution within its share of ``budget``
-    closed-loop runs, then one local refinement round around it; every run's margins kept for every criterion.
-    Returns the records flown in order and, per criterion, the evaluation at which its worst was found."""
+def plan(budget: int, criteria: list[Criterion], dims: int) -> list[tuple[int, int]]:
+    """Each criterion's search within ``budget`` closed-loop runs, its worst case's reproduction included: (members
+    of a generation, generations after the first); a step criterion's share also holds its local round (4 runs an
+    axis), a margin criterion's cases MARGIN_RUNS_PER_CASE runs each. Refused (HarnessError) when the budget holds
+    not even the smallest search of each, with the smallest that does."""
+    from harness.errors import HarnessError
+
+    smallest = sum(_cost(c, SMALLEST_POPULATION, 0, dims) for c in criteria)
+    if budget < smallest:
+        raise HarnessError(f"--budget {budget} is too small for these criteria: the smallest search (a generation of "
+                           f"{SMALLEST_POPULATION} cases a criterion, a margin search {MARGIN_RUNS_PER_CASE} runs a "
+                           f"case, the local round and the worst case flown again) takes {smallest} runs.")
+    surplus = (budget - smallest) // len(criteria)  # each criterion its smallest search and an equal part of the rest
+    plans = []
+    for criterion in criteria:
+        share = _cost(criterion, SMALLEST_POPULATION, 0, dims) + surplus
+        unit = MARGIN_RUNS_PER_CASE if criterion.margins else 1
+        fixed = unit + (0 if criterion.margins else 4 * dims)  # the reproduction and the local round
+        cases = (share - fixed) // unit
+        members = max(SMALLEST_POPULATION, min(15 * dims, cases // 2))
+        plans.append((members, max(0, cases // members - 1)))
+    return plans
+
+
+def _cost(criterion: Criterion, members: int, generations: int, dims: int) -> int:
+    """The most runs a criterion's search flies (``plan``)."""
+    if criterion.margins:
+        return MARGIN_RUNS_PER_CASE * (members * (generations + 1) + 1)
+    return members * (generations + 1) + 4 * dims + 1
+
+
+def search(make_controller, space: Space, scenario, budget: int, seed: int, names, sheets=None) -> dict:
+    """Each criterion's worst case (``names``: names or Criterion objects) found by differential evolution within
+    its share of ``budget`` closed-loop runs (``plan``: never more, its worst case's reproduction counted), then
+    one local refinement round around it; every run's margins kept for every criterion. Returns the records flown
+    in order and, per criterion, the evaluation at which its worst was found (None: no case graded it)."""
     from scipy.optimize import differential_evolution
 
+    criteria = _criteria(list(names), scenario.name, sheets)
+    steps = [c for c in criteria if not c.margins]
     bounds = space.bounds()
     dims = len(bounds)
     records: list[dict] = []
-    share = max(budget // len(names), 2 * dims + 2)
-    refine = 4 * dims
-    for k, name in enumerate(names):
-        population = max(4, min(15, (share - refine) // (2 * dims)))  # designs a generation: popsize x dims
-        generations = max(1, (share - refine) // (population * dims) - 1)
-
-        margin = name in MARGIN_CRITERIA
-        if margin:  # a case is a margin search of some 40 runs: as many cases as the share affords
-            population, generations = 3, max(0, share // (MARGIN_RUNS_PER_CASE * 3 * dims) - 1)
-
-        def objective(x: np.ndarray) -> np.ndarray:
+    for k, (criterion, (members, generations)) in enumerate(zip(criteria, plan(budget, criteria, dims))):
+        def objective(x: np.ndarray, criterion=criterion) -> np.ndarray:
             xs = np.atleast_2d(x.T)
-            flown = (evaluate_margins(make_controller, space, xs, CHANNEL_OF[scenario.name]) if margin
-                     else evaluate(make_controller, space, scenario, xs, keep_runs=False))
+            flown = (evaluate_margins(make_controller, space, xs, CHANNEL_OF[scenario.name], [criterion], sheets)
+                     if criterion.margins else evaluate(make_controller, space, scenario, xs, False, steps, sheets))
             records.extend(flown)  # a run's histories are flown again for the worst case only
-            return np.array([r["margins"][name] for r in flown])
+            return np.array([objective_margin(r["margins"].get(criterion.name)) for r in flown])
 
-        differential_evolution(objective, bounds, popsize=population, maxiter=generations, seed=seed + k,
-                               vectorized=True, updating="deferred", polish=False, tol=0.0,
-                               init=_first_generation(bounds, population * dims, seed + k))
-        if not margin:
-            records.extend(_refine(make_controller, space, scenario, worst(records, name)["case"], bounds))
-    found_at = {name: records.index(worst(records, name)) + 1 for name in names}
+        seed_k = (seed + k) % 2**32
+        differential_evolution(objective, bounds, maxiter=generations, seed=seed_k, vectorized=True,
+                               updating="deferred", polish=False, tol=0.0,
+                               init=_first_generation(bounds, members, seed_k))
+        if not criterion.margins:
+            found = worst(records, criterion.name)
+            centre = found["case"] if found is not None else space.case(np.mean(np.array(bounds), axis=1))
+            records.extend(_refine(make_controller, space, scenario, centre, bounds, steps, sheets))
+    found_at = {}
+    for c in criteria:
+        found = worst(records, c.name)
+        found_at[c.name] = None if found is None else next(i for i, r in enumerate(records) if r is found) + 1
     runs = int(round(sum(r.get("runs", 1) for r in records)))
-    return {"records": records, "found_at": found_at, "runs": runs}
+    return {"records": records, "found_at": found_at, "runs": runs, "criteria": criteria}
 
 
 def _first_generation(bounds, size: int, seed: int) -> np.ndarray:
@@ -261,7 +356,7 @@ def vector(space: Space, case: dict) -> np.ndarray:
                      *([case["seed"] / 1_000_000] if space.turbulence else [])])
 
 
-def _refine(make_controller, space: Space, scenario, case: dict, bounds) -> list[dict]:
+def _refine(make_controller, space: Space, scenario, case: dict, bounds, criteria=None, sheets=None) -> list[dict]:
     """A step of LOCAL_STEP of each range either way along every axis from ``case``, and each axis's bounds, as
     one batch."""
     centre = vector(space, case)
@@ -271,11 +366,11 @@ def _refine(make_controller, space: Space, scenario, case: dict, bounds) -> list
             x = centre.copy()
             x[i] = min(max(value, low), high)
             trials.append(x)
-    return evaluate(make_controller, space, scenario, np.array(trials), keep_runs=False)
+    return evaluate(make_controller, space, scenario, np.array(trials), False, criteria, sheets)
 
 
-def monte_carlo(make_controller, space: Space, scenario, budget: int, seed: int, margin_cases: int = 0
-                ) -> list[dict]:
+def monte_carlo(make_controller, space: Space, scenario, budget: int, seed: int, margin_cases: int = 0,
+                criteria=None, sheets=None) -> list[dict]:
     """The same budget spent on a Latin hypercube over the space: the comparison a search must beat; with
     ``margin_cases``, as many margin searches on a hypercube of their own."""
     from scipy.stats import qmc
@@ -283,10 +378,13 @@ def monte_carlo(make_controller, space: Space, scenario, budget: int, seed: int,
     bounds = np.array(space.bounds())
 
     def samples(n: int, offset: int) -> np.ndarray:
-        unit = qmc.LatinHypercube(d=len(bounds), seed=seed + offset).random(n)
+        unit = qmc.LatinHypercube(d=len(bounds), seed=(seed + offset) % 2**32).random(n)
         return bounds[:, 0] + unit * (bounds[:, 1] - bounds[:, 0])
 
-    records = evaluate(make_controller, space, scenario, samples(budget, 0), keep_runs=False) if budget else []
+    criteria = _criteria(criteria, scenario.name, sheets)
+    steps = [c for c in criteria if not c.margins]
+    records = evaluate(make_controller, space, scenario, samples(budget, 0), False, steps, sheets) if budget else []
     if margin_cases:
-        records += evaluate_margins(make_controller, space, samples(margin_cases, 1), CHANNEL_OF[scenario.name])
+        records += evaluate_margins(make_controller, space, samples(margin_cases, 1), CHANNEL_OF[scenario.name],
+                                    [c for c in criteria if c.margins] or None, sheets)
     return records

@@ -1,21 +1,17 @@
-"""Handling-quality criteria, each a plain function with its source.
+"""Handling-quality criteria as plain functions, each a reading of a specification sheet (harness/specs/sheets):
+every number they grade by is the sheet's, judged by harness.specs.judge, so that these functions, the assessment,
+the tuning and the clearance give one verdict.
 
-- Time-domain limits of the thesis's Table 7.2 (MIL-STD-1797A, Class III, Category B, as the thesis
-  converted them), on the response against its own steady state as the table defines them; the
-  steady-state error against the demand (9.5, 9.6.1) on its own; the civil requirements of section 7.5
-  against the demand. Every criterion of a verdict must be evaluated and met: a metric that does not
-  exist because the response failed (no rise, no steady state) fails its criterion, with the reason.
-- MIL-F-8785C (5 Nov 1980), Class III: short-period damping (Table IV), CAP with omega_sp and n/alpha
-  (Figures 1-3), phugoid (3.2.1.2), roll-mode time constant (Table VII), spiral (Table VIII), Dutch roll
-  (Table VI). Numbers from ../shared/notes/handling-qualities.md, read from the standard. The thesis's
-  Table 5.1 prints short-period damping minima that differ from the standard (Category C 0.5 / 0.35 / 0.25
-  for Levels 1 / 2 / 3 where the standard has 0.35 / 0.25 / 0.15; Level 3 of A and B 0.1 for 0.15): the
-  standard is what is graded, and the thesis's table is kept to list the grades it would change.
-- The levels of the low-order equivalent systems fitted to simulated responses (the fits, and when one is
-  valid enough to grade: harness.assess.equivalent_systems).
-- Gibson's dropback parameters from the attitude response to a pitch-rate pulse. No numeric boundary is
-  graded: the tracking chart's edges are known only from course material (low confidence, see the notes).
-- C* (3.12) from a simulated time history. No numeric C* envelope was found; it is computed, not graded.
+- The thesis's Table 7.2, steady-state error and civil requirements (7.5): the thesis sheet (``table_7_2``,
+  ``steady_state_error``, ``civil_requirements``). Every item of a verdict must be evaluated and met: a metric that
+  does not exist because the response failed (no rise, no steady state) fails its item, with the reason.
+- MIL-F-8785C (5 Nov 1980), Class III: short-period damping (Table IV), CAP with omega_sp and n/alpha (Figures
+  1-3), equivalent delay (Table XIV), phugoid (3.2.1.2), roll mode (Table VII), spiral (Table VIII), Dutch roll
+  (Table VI): the handling sheet. The thesis's Table 5.1 prints short-period damping minima that differ from the
+  standard (Category C 0.5 / 0.35 / 0.25 for Levels 1 / 2 / 3 where the standard has 0.35 / 0.25 / 0.15; Level 3
+  of A and B 0.1 for 0.15): the thesis sheet grades them, the handling sheet the standard.
+- Gibson's dropback parameters from the attitude response to a pitch-rate pulse, and C* (3.12) as a time history:
+  computed, not graded (no boundary with a primary source; ../shared/notes).
 
 Levels are 1, 2, 3, or 4 for "worse than Level 3" (MIL-F-8785C has no Level 4: the report writes "worse than
 Level 3").
@@ -23,7 +19,6 @@ Level 3").
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,39 +26,37 @@ import numpy as np
 from harness.assess.equivalent_systems import (  # noqa: F401  the fits, importable from here as before
     EquivalentSystem, fit_equivalent_system, fit_roll_mode,
 )
+from harness.metrics import ResponseRules, final_mean
+from harness.specs.judge import PEAK_RULE, level_array  # noqa: F401  PEAK_RULE importable from here as before
+from harness.specs.sheet import CATEGORIES, builtin_sheets
 
-from harness.metrics import SETTLED_BAND, chatter, final_mean, settling_time
-
-CATEGORIES = ("A", "B", "C")
 WORSE_THAN_LEVEL_3 = 4
+_THESIS, _HANDLING = builtin_sheets()["thesis"], builtin_sheets()["handling"]
+# the thesis sheet's items of each verdict: metric (or civil item) -> spec
+TABLE_7_2_SPECS = {"delay_time_ss_s": "t72_delay_time", "rise_time_ss_s": "t72_rise_time",
+                   "peak_time_ss_s": "t72_peak_time", "settling_time_5pct_ss_s": "t72_settling_time",
+                   "overshoot_ss_pct": "t72_overshoot"}
+CIVIL_SPECS = {"rise_time": "civil_rise_time", "settling_time_1pct": "civil_settling_time",
+               "overshoot": "civil_overshoot", "control_activity": "civil_control_activity"}
 
-# thesis Table 7.2: upper limits of the pitch-rate step response, each defined against the response's
-# steady-state value ("the time first arrive half of steady state value", "the discrepancy between peak
-# and steady state value", "settled in the +-5 % error"): the metrics of harness.metrics.STEADY_STATE_KEYS
-TABLE_7_2_LIMITS = {
-    "delay_time_ss_s": 2.6,
-    "rise_time_ss_s": 5.0,
-    "peak_time_ss_s": 5.3,
-    "settling_time_5pct_ss_s": 16.7,
-    "overshoot_ss_pct": 37.0,
-}
-# thesis 9.5 and 9.6.1 judge the steady-state error against the demand on its own: "confined within only 2 %"
-STEADY_STATE_ERROR_LIMIT_PCT = 2.0
-# thesis section 7.5, civil requirements (derived from its reference [17]), against the demand
-CIVIL_RISE_TIME_S = 5.0
-CIVIL_SETTLING_TIME_S = 20.0  # within 1 % of the demand
-# Our rule, not the thesis's: the 1 % band must be seen to hold for a dwell after the 20 s limit, a quarter of it
-# (the steady-state test's last quarter), so the civil requirement is graded over the 25 s after the step
-CIVIL_DWELL_S = 5.0
+
+def _limit(spec_id: str) -> float:
+    return float(_THESIS.specs[spec_id].boundaries["limit"])
+
+
+# the thesis sheet's limits, under the names the rest of the harness quotes them by
+TABLE_7_2_LIMITS = {metric: _limit(spec) for metric, spec in TABLE_7_2_SPECS.items()}
+STEADY_STATE_ERROR_LIMIT_PCT = _limit("steady_state_error")
+CIVIL_RISE_TIME_S = _limit("civil_rise_time")
+CIVIL_SETTLING_TIME_S = _limit("civil_settling_time")  # within 1 % of the demand
+CIVIL_DWELL_S = _THESIS.constant("civil_dwell_s")
 CIVIL_WINDOW_S = CIVIL_SETTLING_TIME_S + CIVIL_DWELL_S
+CIVIL_CONTROL_ACTIVITY_PCT = _limit("civil_control_activity")  # mean elevator rate, % of the maximum
 # the response each civil item is defined for (7.5) and the one graded; the thesis grades its pitch-rate laws'
 # q responses against the overshoot item (7.7, 9.6.1) and flies no attitude command: rise and settling are
 # graded on the commanded rate too
 CIVIL_ITEMS_DEFINED_FOR = {"rise_time": "pitch-attitude tracking", "settling_time_1pct": "pitch-attitude tracking",
                            "overshoot": "any control variable", "control_activity": "the elevator under moderate turbulence"}
-CIVIL_OVERSHOOT_PCT = {"above_305_m": 5.0, "below_305_m": 30.0}
-CIVIL_CONTROL_ACTIVITY_PCT = 33.0  # mean elevator rate, % of the maximum, moderate turbulence
-CIVIL_ALTITUDE_SPLIT_FT = 305.0 / 0.3048
 
 
 @dataclass(frozen=True)
@@ -83,13 +76,14 @@ class Verdict:
         return "; ".join(self.reasons)
 
 
-PEAK_RULE = ("Peak time (Table 7.2's tp, 'the time first arrive at peak', thesis line 2671): a response whose maximum "
-             "exceeds its steady state by no more than the 5 % band has no distinct peak and meets tp. The thesis "
-             "judges its first-order P and Tracking designs, which have no peak, to 'almost fulfil the military "
-             "requirements' (7.5, after Fig. 7.7), so it does not fail a response for the lack of one; and a "
-             "maximum inside the band is within what Table 7.2 itself calls settled. python-control's PeakTime "
-             "takes the time of the maximum however small: the verdicts that pass only through this rule (that "
-             "time later than 5.3 s) are listed.")
+def _verdict(items: dict, sheet, figures: dict, metrics: dict | None, altitude_ft=None) -> Verdict:
+    """The sheet's specs ``items`` (item -> spec) judged on ``figures`` (the spec's quantity -> value)."""
+    from harness.specs.grade import judge_metric
+
+    judged = {item: judge_metric(sheet.specs[spec], sheet, figures.get(sheet.specs[spec].quantity), metrics, "B",
+                                 altitude_ft) for item, spec in items.items()}
+    reasons = tuple(dict.fromkeys(v.reason for v in judged.values() if not v.passed and v.reason))
+    return Verdict({item: v.passed for item, v in judged.items()}, reasons)
 
 
 def passes_by_peak_rule(metrics: dict) -> bool:
@@ -100,97 +94,45 @@ def passes_by_peak_rule(metrics: dict) -> bool:
             and tp > TABLE_7_2_LIMITS["peak_time_ss_s"] and table_7_2(metrics).passed)
 
 
-def no_steady_state(metrics: dict) -> str:
-    """Why a response has no steady state to grade against (harness.metrics.final_value)."""
-    if metrics.get("still_moving"):
-        return "no steady state in the window: still moving at its end"
-    return "no steady state in the window"
+def table_7_2(metrics: dict, sheet=None) -> Verdict:
+    """Thesis Table 7.2 on the steady-state-relative metrics (the thesis sheet's t72 specs): every item must be
+    evaluated and met. Without a steady state in the window (``settled`` false) every item fails; with one, an
+    item whose metric does not exist fails, except the peak time of a response without a distinct peak (PEAK_RULE)."""
+    return _verdict(TABLE_7_2_SPECS, sheet or _THESIS, metrics, metrics)
 
 
-def table_7_2(metrics: dict) -> Verdict:
-    """Thesis Table 7.2 on the steady-state-relative metrics: every item must be evaluated and met.
-
-    Without a steady state in the window (``settled`` false) every item fails. With one, an item whose
-    metric does not exist fails (no crossing of 50 % or 90 % of the steady state, never inside its 5 %
-    band), except the peak time of a response without a distinct peak (within 5 % of its steady state,
-    harness.metrics): it has no peak to arrive late, and meets the limit (PEAK_RULE).
-    """
-    if not metrics.get("settled"):
-        return Verdict(dict.fromkeys(TABLE_7_2_LIMITS, False), (no_steady_state(metrics),))
-    items, reasons = {}, []
-    for key, limit in TABLE_7_2_LIMITS.items():
-        value = metrics.get(key)
-        if value is None:
-            overshoot = metrics.get("overshoot_ss_pct")
-            items[key] = key == "peak_time_ss_s" and overshoot is not None and overshoot <= 100.0 * SETTLED_BAND
-            if not items[key]:
-                reasons.append(f"{key} undefined")
-        else:
-            items[key] = value <= limit
-            if not items[key]:
-                reasons.append(f"{key} {value:.3g} > {limit:g}")
-    return Verdict(items, tuple(reasons))
+def steady_state_error(metrics: dict, sheet=None) -> Verdict:
+    """|steady-state error| against the demand within its limit (thesis 9.5, 9.6.1), in a window where the response
+    has a steady state, and its chatter within that band too (the thesis sheet's steady_state_error)."""
+    return _verdict({"steady_state_error": "steady_state_error"}, sheet or _THESIS, metrics, metrics)
 
 
-def chatter_beyond(chatter_pp_pct, band_pct: float) -> str:
-    """Why a response chattering by ``chatter_pp_pct`` (peak to peak, % of the demand) does not stay within
-    +-``band_pct``: "" when its half-amplitude fits inside the band."""
-    if chatter_pp_pct is None or chatter_pp_pct / 2.0 <= band_pct:
-        return ""
-    return f"chatters +-{chatter_pp_pct / 2.0:.3g} % about its trend, beyond the +-{band_pct:g} % band"
-
-
-def steady_state_error(metrics: dict) -> Verdict:
-    """|steady-state error| against the demand within STEADY_STATE_ERROR_LIMIT_PCT (thesis 9.5, 9.6.1), in a
-    window where the response has a steady state, and its chatter within that band too."""
-    error = metrics.get("steady_state_error_pct")
-    if not metrics.get("settled") or error is None:
-        return Verdict({"steady_state_error": False}, (no_steady_state(metrics),))
-    reasons = []
-    if abs(error) > STEADY_STATE_ERROR_LIMIT_PCT:
-        reasons.append(f"|steady-state error| {abs(error):.3g} % > {STEADY_STATE_ERROR_LIMIT_PCT:g} %")
-    chattering = chatter_beyond(metrics.get("chatter_pp_pct"), STEADY_STATE_ERROR_LIMIT_PCT)
-    if chattering:
-        reasons.append(chattering)
-    return Verdict({"steady_state_error": not reasons}, tuple(reasons))
-
-
-def civil_overshoot_limit_pct(altitude_ft: float) -> float:
-    """Section 7.5's overshoot limit at an altitude: 5 % above 305 m, 30 % below."""
-    return CIVIL_OVERSHOOT_PCT["above_305_m" if altitude_ft > CIVIL_ALTITUDE_SPLIT_FT else "below_305_m"]
+def civil_overshoot_limit_pct(altitude_ft: float, boundaries: dict | None = None) -> float:
+    """Section 7.5's overshoot limit at an altitude (the thesis sheet's civil_overshoot): 5 % above 305 m, 30 % below."""
+    bounds = boundaries or _THESIS.specs["civil_overshoot"].boundaries
+    return float(bounds["limit_below"] if altitude_ft <= bounds["below_altitude_ft"] else bounds["limit"])
 
 
 def civil_requirements(time_s, response, command_amplitude, altitude_ft: float, rise_time_s, overshoot_pct,
-                       control_activity_pct=None) -> Verdict:
-    """Section 7.5, against the demand: rise < 5 s, settling (1 %) < 20 s, overshoot < 5 % above 305 m
-    (30 % below), and control activity < 33 % of the maximum rate (an item only when measured under
-    moderate turbulence). A response that never rises to 90 % of the demand or never settles fails."""
+                       control_activity_pct=None, sheet=None) -> Verdict:
+    """Section 7.5, against the demand (the thesis sheet's civil specs): rise < 5 s, settling (1 %) < 20 s, overshoot
+    < 5 % above 305 m (30 % below), and control activity < 33 % of the maximum rate (an item only when measured
+    under moderate turbulence). A response that never rises to 90 % of the demand or never settles fails."""
+    from harness.specs.grade import settling_1pct_s
+
+    sheet = sheet or _THESIS
+    rules = ResponseRules.of(sheet)
     y = (np.asarray(response) - response[0]) / command_amplitude
     t = np.asarray(time_s) - time_s[0]
-    # a response chattering beyond the 1 % band has not settled in it, wherever its last sample falls
-    chattering = chatter_beyond(chatter(t, y)[0], 1.0)
-    settle = None if chattering else settling_time(t, y, 0.01)
-    overshoot_limit = civil_overshoot_limit_pct(altitude_ft)
-    items = {
-        "rise_time": rise_time_s is not None and rise_time_s < CIVIL_RISE_TIME_S,
-        "settling_time_1pct": settle is not None and settle < CIVIL_SETTLING_TIME_S,
-        "overshoot": overshoot_pct is not None and overshoot_pct < overshoot_limit,
-    }
-    reasons = []
-    if not items["rise_time"]:
-        reasons.append("never rises to 90 % of the demand" if rise_time_s is None else f"rise {rise_time_s:.3g} s")
-    if not items["settling_time_1pct"]:
-        reasons.append(chattering or ("never settles within 1 % of the demand" if settle is None
-                                      else f"1 % settling {settle:.3g} s"))
-    if not items["overshoot"]:
-        reasons.append(f"overshoot {overshoot_pct:.3g} % >= {overshoot_limit:g} %")
-    if control_activity_pct is not None:
-        items["control_activity"] = control_activity_pct < CIVIL_CONTROL_ACTIVITY_PCT
-        if not items["control_activity"]:
-            reasons.append(f"mean elevator rate {control_activity_pct:.3g} % of the maximum")
+    settle = settling_1pct_s(t, y, rules)
+    items = {k: v for k, v in CIVIL_SPECS.items() if k != "control_activity" or control_activity_pct is not None}
+    figures = {"rise_time_s": rise_time_s, "settling_time_1pct_s": settle, "overshoot_pct": overshoot_pct,
+               "control_activity_pct": control_activity_pct}
+    verdict = _verdict(items, sheet, figures, None, altitude_ft)
     values = {"rise_time_s": rise_time_s, "settling_time_1pct_s": settle, "overshoot_pct": overshoot_pct,
-              "overshoot_limit_pct": overshoot_limit, "final_error_pct": (1.0 - final_mean(y)) * 100.0}
-    return Verdict(items, tuple(reasons), values)
+              "overshoot_limit_pct": civil_overshoot_limit_pct(altitude_ft, sheet.specs["civil_overshoot"].boundaries),
+              "final_error_pct": (1.0 - final_mean(y, rules)) * 100.0}
+    return Verdict(verdict.items, verdict.reasons, values)
 
 
 def _check_category(category: str) -> None:
@@ -198,96 +140,75 @@ def _check_category(category: str) -> None:
         raise ValueError(f"flight-phase category {category!r}; accepted: A, B, C")
 
 
-def _level(checks: list[bool]) -> int:
-    """The first level whose check passes (checks for Levels 1, 2, 3 in order)."""
-    for level, ok in enumerate(checks, start=1):
-        if ok:
-            return level
-    return WORSE_THAN_LEVEL_3
-
-
-# Short-period damping, Class III: (Level 1 min, max), (Level 2 min, max), Level 3 min, by category.
-# MIL-F-8785C Table IV (the standard, what is graded), and the thesis's Table 5.1 as printed.
-SHORT_PERIOD_DAMPING = {
-    "MIL-F-8785C": {"A": ((0.35, 1.30), (0.25, 2.00), 0.15), "B": ((0.30, 2.00), (0.20, 2.00), 0.15),
-                    "C": ((0.35, 1.30), (0.25, 2.00), 0.15)},
-    "thesis-table-5.1": {"A": ((0.35, 1.30), (0.25, 2.00), 0.10), "B": ((0.30, 2.00), (0.20, 2.00), 0.10),
-                         "C": ((0.50, 1.30), (0.35, 2.00), 0.25)},
-}
+def _level(sheet, spec_ids, values: dict, category: str):
+    """The worst level the sheet's specs ``spec_ids`` give ``values`` (quantity -> figure, or arrays of them: a
+    chart's grid) in ``category`` (harness.specs.judge.level_array)."""
+    _check_category(category)
+    levels = np.maximum.reduce([level_array(sheet.specs[i], values[sheet.specs[i].quantity], category, values)
+                                for i in spec_ids])
+    return int(levels) if levels.ndim == 0 else levels
 
 
 def short_period_damping_level(zeta: float, category: str, table: str = "MIL-F-8785C") -> int:
-    """MIL-F-8785C Table IV, Class III (``table="thesis-table-5.1"``: the thesis's printed minima)."""
-    _check_category(category)
-    (low1, high1), (low2, high2), low3 = SHORT_PERIOD_DAMPING[table][category]
-    return _level([low1 <= zeta <= high1, low2 <= zeta <= high2, zeta >= low3])
+    """MIL-F-8785C Table IV, Class III, the handling sheet's (``table="thesis-table-5.1"``: the thesis sheet's, its
+    printed minima)."""
+    sheet = _THESIS if table == "thesis-table-5.1" else _HANDLING
+    return _level(sheet, ("sp_damping",), {"loes_zeta": zeta}, category)
 
 
 def cap_level(cap_1_s2: float, omega_sp_rad_s: float, n_alpha_g_rad: float, category: str) -> int:
-    """MIL-F-8785C Figures 1-3 (Class III): CAP = omega_sp^2 / (n/alpha) bounds, with the floors on
-    omega_sp and n/alpha of Categories A and C."""
-    _check_category(category)
-    if category == "A":
-        return _level([0.28 <= cap_1_s2 <= 3.6 and omega_sp_rad_s >= 1.0,
-                       0.16 <= cap_1_s2 <= 10.0 and omega_sp_rad_s >= 0.6, cap_1_s2 >= 0.16])
-    if category == "B":
-        return _level([0.085 <= cap_1_s2 <= 3.6, 0.038 <= cap_1_s2 <= 10.0, cap_1_s2 >= 0.038])
-    return _level([0.16 <= cap_1_s2 <= 3.6 and omega_sp_rad_s >= 0.70 and n_alpha_g_rad >= 2.0,
-                   0.096 <= cap_1_s2 <= 10.0 and omega_sp_rad_s >= 0.40 and n_alpha_g_rad >= 1.0,
-                   cap_1_s2 >= 0.096])
+    """MIL-F-8785C Figures 1-3 (Class III): CAP = omega_sp^2 / (n/alpha) bounds, with the floors on omega_sp and
+    n/alpha of Categories A and C (the sheets' sp_cap)."""
+    return _level(_HANDLING, ("sp_cap",), {"loes_cap_1_s2": cap_1_s2, "loes_omega_rad_s": omega_sp_rad_s,
+                                            "n_alpha_g_rad": n_alpha_g_rad}, category)
 
 
 def short_period_level(zeta: float, omega_rad_s: float, n_alpha: float, category: str,
                        damping_table: str = "MIL-F-8785C") -> int:
     """The worse of the damping level (Table IV) and the CAP level (Figures 1-3)."""
-    cap = omega_rad_s**2 / n_alpha
-    return max(short_period_damping_level(zeta, category, damping_table), cap_level(cap, omega_rad_s, n_alpha, category))
+    cap = np.asarray(omega_rad_s) ** 2 / n_alpha
+    levels = np.maximum(short_period_damping_level(zeta, category, damping_table),
+                        cap_level(cap, omega_rad_s, n_alpha, category))
+    return int(levels) if np.ndim(levels) == 0 else levels
 
 
 def phugoid_level(zeta: float, omega_rad_s: float) -> int:
     """MIL-F-8785C 3.2.1.2: zeta >= 0.04 (Level 1), >= 0 (2), time to double >= 55 s (3)."""
-    if zeta >= 0.04:
-        return 1
-    if zeta >= 0.0:
-        return 2
-    time_to_double = math.log(2.0) / (-zeta * omega_rad_s)
-    return 3 if time_to_double >= 55.0 else WORSE_THAN_LEVEL_3
+    from harness.specs.grade import time_to_double_s
+
+    values = {"phugoid_zeta": zeta, "phugoid_time_to_double_s": time_to_double_s(0.0, zeta, omega_rad_s)}
+    return _level(_HANDLING, ("phugoid_damping", "phugoid_doubling"), values, "B")
 
 
 def roll_mode_level(time_constant_s: float) -> int:
     """MIL-F-8785C Table VII, Class III, all categories: 1.4, 3.0, 10 s."""
-    return _level([time_constant_s <= 1.4, time_constant_s <= 3.0, time_constant_s <= 10.0])
+    return _level(_HANDLING, ("roll_mode",), {"roll_time_constant_s": time_constant_s}, "B")
 
 
 def spiral_level(eigenvalue_1_s: float, category: str) -> int:
     """MIL-F-8785C Table VIII: minimum time to double bank 12 s (Cat A, C) or 20 s (B), 8 s, 4 s.
     A stable spiral is Level 1."""
-    _check_category(category)
-    if eigenvalue_1_s <= 0.0:
-        return 1
-    time_to_double = math.log(2.0) / eigenvalue_1_s
-    return _level([time_to_double >= (20.0 if category == "B" else 12.0), time_to_double >= 8.0,
-                   time_to_double >= 4.0])
+    from harness.specs.grade import time_to_double_s
+
+    return _level(_HANDLING, ("spiral",), {"spiral_time_to_double_s": time_to_double_s(eigenvalue_1_s)}, category)
 
 
 def dutch_roll_level(zeta: float, omega_rad_s: float, category: str) -> int:
     """MIL-F-8785C Table VI, Class III: minimum zeta, zeta omega and omega per level."""
-    _check_category(category)
-    first = {"A": (0.19, 0.35), "B": (0.08, 0.15), "C": (0.08, 0.10)}[category]
-    return _level([zeta >= first[0] and zeta * omega_rad_s >= first[1] and omega_rad_s >= 0.4,
-                   zeta >= 0.02 and zeta * omega_rad_s >= 0.05 and omega_rad_s >= 0.4,
-                   zeta >= 0.0 and omega_rad_s >= 0.4])
+    values = {"dutch_roll_zeta": zeta, "dutch_roll_omega_rad_s": omega_rad_s,
+              "dutch_roll_zeta_omega_rad_s": zeta * omega_rad_s}
+    return _level(_HANDLING, ("dutch_roll_zeta", "dutch_roll_zeta_omega", "dutch_roll_omega"), values, category)
+
+
+def delay_level(delay_s: float) -> int:
+    """MIL-F-8785C Table XIV: equivalent time delay 0.10, 0.20, 0.25 s."""
+    return _level(_HANDLING, ("sp_delay",), {"loes_delay_s": delay_s}, "B")
 
 
 def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -> float:
     """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
     3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
     return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2
-
-
-def delay_level(delay_s: float) -> int:
-    """MIL-F-8785C Table XIV: equivalent time delay 0.10, 0.20, 0.25 s."""
-    return _level([delay_s <= 0.10, delay_s <= 0.20, delay_s <= 0.25])
 
 
 def dropback(time_s, q_rad_s, theta_rad, release_s: float) -> dict[str, float]:

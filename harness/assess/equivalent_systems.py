@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from harness.specs.sheet import builtin_constant
+
 
 @dataclass(frozen=True)
 class EquivalentSystem:
@@ -92,21 +94,25 @@ LOES_NAMES = ("gain", "t_theta2_s", "zeta", "omega_rad_s", "delay_s")  # as Equi
 # starts of a fit with 1/T_theta2 held (zeta, omega rad/s), tried in turn: the least-squares problem is not
 # convex in them; the first fit within a tenth of the accepted mismatch ends the search
 LOES_STARTS = ((0.7, 2.0), (0.4, 1.0), (1.2, 1.0), (0.5, 4.0))
-# the largest rms mismatch (normalised by the command) graded: our rule, stated in docs/assessment.md; the
-# standards state their mismatch limits for frequency-domain fits only
-LOES_MAX_RMS = 0.05
+# the largest rms mismatch (normalised by the command) graded: a constant of the specification sheets
+# (harness/specs/sheets/common.toml, loes_max_rms, with its reason); this is the built-in value
+LOES_MAX_RMS = builtin_constant("loes_max_rms")
 
 
 def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0,
-                          inverse_t_theta2_1_s: float | None = None) -> EquivalentSystem:
+                          inverse_t_theta2_1_s: float | None = None, max_rms: float = LOES_MAX_RMS,
+                          start: EquivalentSystem | None = None) -> EquivalentSystem:
     """Least-squares fit of the LOES step response to a pitch-rate step normalised by its command
     (starting at the step), over the first ``fit_window_s`` seconds. With ``inverse_t_theta2_1_s`` the zero
     1/T_theta2 is held there (the airframe's, as equivalent-system practice holds it) and the fit is the best
-    of LOES_STARTS (the first within a tenth of LOES_MAX_RMS); without, all five parameters are free, from one
-    start."""
+    of LOES_STARTS (the first within a tenth of ``max_rms``); without, all five parameters are free, from one
+    start (``start``: a fit's answer, such as the held fit's, else a fixed guess)."""
     t, y = _from_the_step(time_s, q_normalised, fit_window_s)
     if inverse_t_theta2_1_s is None:
-        solution = least_squares(lambda p: _loes_step(p, t) - y, np.array([4.0, 1.0, 0.7, 2.0, 0.05]),
+        guess = (np.array([4.0, 1.0, 0.7, 2.0, 0.05]) if start is None else
+                 np.clip([start.gain, start.t_theta2_s, start.zeta, start.omega_rad_s, start.delay_s],
+                         np.array(LOES_LOWER) * (1 + 1e-9), np.array(LOES_UPPER) * (1 - 1e-9)))
+        solution = least_squares(lambda p: _loes_step(p, t) - y, guess,
                                  jac=lambda p: _loes_jacobian(p, t), bounds=(LOES_LOWER, LOES_UPPER))
         found = solution.x
     else:
@@ -125,7 +131,7 @@ def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0,
                                      jac=lambda p: _loes_jacobian(full(p), t)[:, free], bounds=(lower, upper))
             if best is None or solution.cost < best.cost:
                 best = solution
-            if np.sqrt(np.mean(best.fun**2)) < 0.1 * LOES_MAX_RMS:
+            if np.sqrt(np.mean(best.fun**2)) < 0.1 * max_rms:
                 break
         solution, found = best, full(best.x)
     gain, t_theta2, zeta, omega, delay = (float(v) for v in found)
@@ -137,19 +143,33 @@ def fit_equivalent_system(time_s, q_normalised, fit_window_s: float = 10.0,
     return EquivalentSystem(gain, t_theta2, zeta, omega, delay, float(np.sqrt(np.mean(solution.fun**2))), at_bound)
 
 
-def equivalent_system_validity(fit: EquivalentSystem) -> str:
-    """Why a fit grades nothing ("" when it is valid): a parameter on its bound, or a mismatch over LOES_MAX_RMS."""
+def equivalent_system_validity(fit: EquivalentSystem, max_rms: float = LOES_MAX_RMS) -> str:
+    """Why a fit grades nothing ("" when it is valid): a parameter on its bound, or a mismatch over ``max_rms``."""
     if fit.at_bound:
         return "no valid equivalent system: " + ", ".join(f"{name} {getattr(fit, name):.3g} at its bound"
                                                           for name in fit.at_bound)
-    return mismatch_reason("equivalent system", fit.rms_error)
+    return mismatch_reason("equivalent system", fit.rms_error, max_rms)
 
 
-def mismatch_reason(what: str, rms_error: float) -> str:
-    """Why a fit of ``what`` grades nothing for its mismatch ("" when it is within LOES_MAX_RMS)."""
-    if not rms_error <= LOES_MAX_RMS:
-        return f"no valid {what}: mismatch rms {rms_error:.3g} of the command > {LOES_MAX_RMS:g}"
+def mismatch_reason(what: str, rms_error: float, max_rms: float = LOES_MAX_RMS) -> str:
+    """Why a fit of ``what`` grades nothing for its mismatch ("" when it is within ``max_rms``)."""
+    if not rms_error <= max_rms:
+        return f"no valid {what}: mismatch rms {rms_error:.3g} of the command > {max_rms:g}"
     return ""
+
+
+def poles(fit: EquivalentSystem) -> tuple[complex, complex]:
+    """The fit's two poles, omega (-zeta +- sqrt(zeta^2 - 1)) (rad/s)."""
+    root = np.sqrt(complex(fit.zeta * fit.zeta - 1.0))
+    return fit.omega_rad_s * (-fit.zeta + root), fit.omega_rad_s * (-fit.zeta - root)
+
+
+def pole_near_zero(fit: EquivalentSystem, proximity: float) -> float | None:
+    """The magnitude (rad/s) of a pole within ``proximity`` x 1/T_theta2 of the fit's zero -1/T_theta2, where the
+    pole and the zero all but cancel and the response is first-order-like; None when no pole is that close."""
+    zero = -1.0 / fit.t_theta2_s
+    near = [p for p in poles(fit) if abs(p - zero) <= proximity * abs(zero)]
+    return float(abs(near[0])) if near else None
 
 
 def fit_roll_mode(time_s, p_normalised, fit_window_s: float = 10.0) -> tuple[float, float]:

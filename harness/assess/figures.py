@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -195,7 +194,7 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
 
     n_alpha = n_alpha_at(parse_point(points[0]))
     zeta, cap = np.meshgrid(np.geomspace(0.03, 8.0, 300), np.geomspace(3e-4, 50.0, 300))
-    levels = np.vectorize(lambda z, c: criteria.short_period_level(z, math.sqrt(c * n_alpha), n_alpha, category))(zeta, cap)
+    levels = criteria.short_period_level(zeta, np.sqrt(cap * n_alpha), n_alpha, category)
     fig, ax = plt.subplots(figsize=(11, 6.5))
     ax.pcolormesh(zeta, cap, levels, shading="auto", **level_colours())
     # a fit that grades nothing (no valid equivalent system) is not drawn as a grade
@@ -251,7 +250,7 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path, laws: pd.DataFrame | N
         top_omega = max(top_omega, 1.25 * float(fitted_modes["dutch_roll_omega_rad_s"].max()))
     omega, zeta = np.meshgrid(np.linspace(0.05, top_omega, 250), np.geomspace(0.005, top_zeta, 400))
     for ax, category in zip(axes[0], categories):
-        levels = np.vectorize(lambda w, z: criteria.dutch_roll_level(z, w, category))(omega, zeta)
+        levels = criteria.dutch_roll_level(zeta, omega, category)
         ax.pcolormesh(omega, zeta, levels, shading="auto", **level_colours())
         rows = bare[bare["category"] == category]
         ax.plot(rows["dutch_roll_omega_rad_s"], rows["dutch_roll_zeta"], "ko")

@@ -1,232 +1,304 @@
-"""Grading: every response of the campaigns against the criteria, and the tables built from the verdicts.
+"""Grading: every response of the campaigns against the specification sheets, and the tables built from the
+verdicts.
 
-``grade`` turns the runs into one row per campaign, series and point: the metrics over the campaign's
-window, the verdicts of Table 7.2 (against the steady state), of the steady-state error and of the civil
-requirements, each with its reason, the LOES short-period level, the dropback of a pulse, and the same
-verdicts over the whole run. The bare aircraft's levels, the levels map, the window-dependent verdicts,
-the grades the thesis's Table 5.1 would change, the JSBSim disagreements and the summary come from it.
+``grade_all`` grades every case of the campaigns on every sheet through the one grading function,
+harness.specs.grade_case, and returns the metrics table (one row per campaign, series and point) and the verdicts
+table (one row per graded case and spec, ``verdicts.csv``). The metrics table is the thesis sheet's reading of each
+response: the metrics over the campaign's window, Table 7.2 (``t72_*``), the steady-state error (``sse_*``) and the
+civil requirements (``civil_*``), each with its reason; the same over the whole run (``long_*``) and the civil
+items over the campaign's window (``window_civil_pass``), for the tables that compare windows; the equivalent
+systems and the levels (``short_period_level``: the handling sheet's, Table IV damping, CAP and Table XIV delay);
+the dropback of a pulse. A verdict that is not graded (the run left the model's validity inside its window; an
+equivalent system that grades nothing) is empty there, its reason beside it. The bare aircraft's levels, the
+levels map, the window-dependent verdicts, the grades the thesis's Table 5.1 would change, the JSBSim
+disagreements and the summary come from these tables.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 
-from harness.assess import criteria, equivalent_systems
+from harness.assess import criteria
 from harness.assess.campaigns import (
     APPENDIX_C_POINTS,
     CAMPAIGNS,
     FOUR_POINTS,
     CampaignRuns,
     graded_cases,
-    points_of,
 )
-from harness.flight_points import reference_condition
-from harness.plant.aircraft_data import default_schedule
-from harness.plant.atmosphere import gravity_fps2
 from harness.parallel import cores, map_forked, shares
-from harness.results import result_metrics
+from harness.specs.grade import Case, equivalent_systems, grade_case, grade_values, n_alpha_at, window_metrics
+from harness.specs.sheet import builtin_sheets
 
-# points flown in the terminal flight phase (MIL-F-8785C Category C); all others are Category B
-CATEGORY_C_POINTS = ("approach", "FC1", "FC2")
 DISAGREEMENT = {"rise_time_s": 0.1, "settling_time_5pct_s": 0.2, "overshoot_pct": 1.0, "steady_state_error_pct": 1.0}
+# the thesis sheet's specs behind each verdict column of the metrics table: column prefix -> {item: spec}
+VERDICT_SPECS = {
+    "t72": {"delay_time_ss_s": "t72_delay_time", "rise_time_ss_s": "t72_rise_time", "peak_time_ss_s": "t72_peak_time",
+            "settling_time_5pct_ss_s": "t72_settling_time", "overshoot_ss_pct": "t72_overshoot"},
+    "sse": {"steady_state_error": "steady_state_error"},
+    "civil": {"rise_time": "civil_rise_time", "settling_time_1pct": "civil_settling_time", "overshoot": "civil_overshoot",
+              "control_activity": "civil_control_activity"},
+}
+# the handling sheet's specs each mode's level is the worst of
+LEVEL_SPECS = {"short_period_level": ("sp_damping", "sp_cap", "sp_delay"), "roll_mode_level": ("roll_mode",),
+               "dutch_roll_level": ("dutch_roll_zeta", "dutch_roll_zeta_omega", "dutch_roll_omega")}
+THESIS_LEVEL_SPECS = ("sp_damping", "sp_cap")  # the thesis's Table 5.1 damping, and CAP
 
 
 def flight_phase_category(point_name: str) -> str:
-    return "C" if point_name in CATEGORY_C_POINTS else "B"
+    """MIL-F-8785C's flight-phase category of a point (the sheets' [categories], common.toml)."""
+    return builtin_sheets()["handling"].category(point_name)
 
 
-def n_alpha_at(point) -> float:
-    ref = reference_condition(point)
-    derivatives = default_schedule().lookup_named(point.mach, point.altitude_ft)
-    return criteria.n_alpha_g_rad(derivatives["Zw"], derivatives["Zwdot"], ref.u_fps,
-                                  float(gravity_fps2(point.altitude_ft)))
+def grade(names, runs: CampaignRuns, sheets: dict | None = None) -> pd.DataFrame:
+    """The metrics table with the verdicts (``grade_all``)."""
+    return grade_all(names, runs, sheets)[0]
 
 
-def _verdict_columns(prefix: str, verdict: criteria.Verdict) -> dict:
-    return {**{f"{prefix}_{k}": v for k, v in verdict.items.items()}, f"{prefix}_pass": verdict.passed,
-            f"{prefix}_reason": verdict.reason}
+def grade_all(names, runs: CampaignRuns, sheets: dict | None = None, backend: str = "native"
+              ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The metrics table and the verdicts table (module docstring) of every case of the campaigns on ``sheets``
+    (default the built-in ones), graded on every core, in shares (harness.parallel)."""
+    sheets = builtin_sheets() if sheets is None else sheets
+    cases = list(graded_cases(names, runs, sheets["thesis"]))
+    graded = map_forked(lambda share: [_graded_row(row, case, sheets) for row, case in share], shares(cases, cores()))
+    rows = [row for share in graded for row in share]
+    verdicts, seen = [], set()
+    for row in rows:
+        found = row.pop("_verdicts")
+        key = (row["controller"], row["series_key"], row["point"])
+        if key not in seen:  # a series flown by several campaigns is one case: graded once
+            seen.add(key)
+            verdicts += [{**v, "backend": backend} for v in found]
+    for row in rows:
+        row.pop("series_key")
+    return pd.DataFrame(rows), pd.DataFrame(verdicts, columns=VERDICT_COLUMNS)
 
 
-def grade(names, runs: CampaignRuns) -> pd.DataFrame:
-    """The metrics table with the verdicts: Table 7.2 (``t72_*``, against the steady state), the
-    steady-state error against the demand (``sse_*``), the civil requirements (``civil_*``), each with the
-    reason it failed, the LOES short-period level, the dropback of a pulse, and, for step runs graded over
-    a shorter window than the run, the same verdicts over the whole run (``long_*``). The responses are
-    graded on every core, in shares (harness.parallel)."""
-    cases = list(graded_cases(names, runs))
-    graded = map_forked(lambda share: [_graded_row(row, case) for row, case in share], shares(cases, cores()))
-    return pd.DataFrame([row for share in graded for row in share])
+VERDICT_COLUMNS = ["controller", "series", "point", "backend", "sheet", "spec", "verdict", "margin", "reason", "robust",
+                   "campaign", "class", "group", "value"]
 
 
-def civil_window_s(scenario, duration_s: float) -> tuple[float, float] | None:
-    """The interval the civil requirement is graded over: the criteria.CIVIL_WINDOW_S after a step (its 20 s
-    settling limit and the dwell after it), None for a response that is not a step's."""
-    if scenario.shape != "step":
-        return None
-    start = scenario.params["start_s"]
-    return start, min(start + criteria.CIVIL_WINDOW_S, duration_s)
+def verdict_rows(verdicts, sheet, where: dict) -> list[dict]:
+    """``verdicts`` (harness.specs.SpecVerdict) as rows of the verdicts table, ``where`` naming the case."""
+    return [{**where, "sheet": sheet.name, "spec": v.spec, "verdict": v.verdict, "margin": v.margin, "reason": v.reason,
+             "robust": None, "class": sheet.specs[v.spec].spec_class, "group": sheet.specs[v.spec].group,
+             "value": v.value} for v in verdicts]
 
 
-def _civil(data, scenario, point, window, activity_pct=None, metrics: dict | None = None,
-           whole: bool = True) -> criteria.Verdict:
-    """The civil requirements (7.5) of a step's response over ``window`` (``metrics``: the response's over it,
-    when already at hand); ``activity_pct``, the mean surface rate, an item under turbulence only (None: not
-    one). A window shorter than criteria.CIVIL_WINDOW_S fails unless ``whole`` is false (the shorter windows
-    kept for comparison)."""
-    if window is None:
-        return criteria.Verdict({"graded": False}, ("not graded: the civil requirement is a step's (7.5)",))
-    inside = (data["time_s"] >= window[0]) & (data["time_s"] <= window[1])
-    if inside.sum() < 3:
-        return criteria.Verdict({"rise_time": False}, ("the run stopped before the step",))
-    if whole and window[1] - window[0] < criteria.CIVIL_WINDOW_S - 1e-9:
-        return criteria.Verdict({"settling_time_1pct": False}, (
-            f"the run ends {window[1] - window[0]:.3g} s after the step; the civil requirement needs "
-            f"{criteria.CIVIL_WINDOW_S:g} s",))
-    m = result_metrics(data, scenario, window[1], window) if metrics is None else metrics
-    return criteria.civil_requirements(data["time_s"][inside].to_numpy(), data[scenario.tracking.signal][inside].to_numpy(),
-                                       scenario.amplitude_rad(), point.altitude_ft, m["rise_time_s"], m["overshoot_pct"],
-                                       activity_pct)
+def verdict_columns(prefix: str, verdicts: dict, items: dict) -> dict:
+    """A verdict's columns of the metrics table from its specs' verdicts: each item met (True / False, empty when
+    not graded), the whole met (empty when any item is not graded) and the reasons of the items not met."""
+    present = {item: verdicts[spec] for item, spec in items.items() if spec in verdicts}
+    columns = {f"{prefix}_{item}": (v.passed if v.graded else None) for item, v in present.items()}
+    graded = all(v.graded for v in present.values()) and present
+    reasons = list(dict.fromkeys(v.reason for v in present.values() if v.reason and not v.passed))
+    return {**columns, f"{prefix}_pass": all(v.passed for v in present.values()) if graded else None,
+            f"{prefix}_reason": "; ".join(reasons)}
 
 
-def departure(result) -> tuple[float, str] | None:
-    """When and why a run stopped being a valid measurement: its stop (diverged, failed) or the time it left the
-    derivative model's validity (harness.results.MODEL_VALIDITY); None for a run valid to its end."""
-    if result.stop:
-        return result.stop["time_s"], f"{result.status}: {result.stop['reason']}"
-    if result.envelope.get("left_model_at_s") is not None:
-        return result.envelope["left_model_at_s"], result.envelope.get("outside_model") or "left the model's validity"
-    return None
+def worst_level(verdicts: dict, ids) -> tuple[int | None, str]:
+    """The worst level of the specs ``ids`` and why there is none (a spec not graded)."""
+    present = [verdicts[i] for i in ids if i in verdicts]
+    missing = [v for v in present if not v.graded]
+    if not present:
+        return None, ""
+    if missing:
+        return None, missing[0].reason
+    return max(v.level for v in present), ""
 
 
-def _invalidated(verdict: criteria.Verdict, window, gone) -> criteria.Verdict:
-    """``verdict`` unless the run departed (``departure``) before its window's end: then nothing passes."""
-    if gone is None or window is None or gone[0] > window[1] + 1e-9:
-        return verdict
-    return criteria.Verdict(dict.fromkeys(verdict.items, False), (f"{gone[1]} (at {gone[0]:.2f} s, inside the window)",))
-
-
-def _graded_row(row: dict, case) -> dict:
-    """One response's row of ``grade``: its metrics (``row``) with the verdicts; a verdict whose window the run
-    departed inside (stopped, or left the model's validity) passes nothing."""
+def _graded_row(row: dict, case, sheets: dict) -> dict:
+    """One response's row of the metrics table (module docstring), and its verdicts on every sheet
+    (``_verdicts``)."""
     campaign, series, scenario, result, window = case
-    m, d, tracking = row, result.data, scenario.tracking
-    point = points_of([row["point"]])[0]
-    duration = result.metadata["duration_s"]
-    gone = departure(result)
-    row = {**row, **_verdict_columns("t72", _invalidated(criteria.table_7_2(m), window, gone)),
-           **_verdict_columns("sse", _invalidated(criteria.steady_state_error(m), window, gone)),
-           "t72_by_peak_rule": criteria.passes_by_peak_rule(m)}
-    inside = (d["time_s"] >= window[0]) & (d["time_s"] <= window[1])
-    amplitude = scenario.amplitude_rad()
-    civil_window = civil_window_s(scenario, duration)
-    row["civil_window_s"] = None if civil_window is None else civil_window[1] - civil_window[0]
-    # the control activity over the campaign's window (the whole run for the turbulent campaign): row's own
-    activity = m["control_activity_pct"] if series.turbulence else None
-    civil = _civil(d, scenario, point, civil_window, activity)
-    row.update(_verdict_columns("civil", _invalidated(civil, civil_window, gone)))
-    row.update({f"civil_{name}": value for name, value in civil.values.items()})
-    # the civil verdict over the campaign's own window, for the window-dependence table
-    window_civil = _invalidated(_civil(d, scenario, point, window, activity, m, whole=False), window, gone) \
-        if civil_window not in (None, window) else None
-    row.update(window_civil_pass=None if window_civil is None else window_civil.passed)
-    full_run = scenario.metric_window_s(duration)
-    if scenario.shape == "step" and window != full_run:
-        long = result_metrics(d, scenario, duration, full_run)
-        long_civil = _invalidated(_civil(d, scenario, point, full_run,
-                                         long["control_activity_pct"] if series.turbulence else None, long),
-                                  full_run, gone)
-        long_t72 = _invalidated(criteria.table_7_2(long), full_run, gone)
-        long_sse = _invalidated(criteria.steady_state_error(long), full_run, gone)
-        row.update(long_window_s=full_run[1] - full_run[0], long_settled=long["settled"],
-                   long_steady_state_error_pct=long["steady_state_error_pct"],
-                   long_t72_pass=long_t72.passed, long_t72_reason=long_t72.reason,
-                   long_sse_pass=long_sse.passed, long_sse_reason=long_sse.reason,
-                   long_civil_pass=long_civil.passed, long_civil_reason=long_civil.reason)
-    if inside.sum() >= 3 and (gone is None or gone[0] > window[1]):
-        row.update(_equivalent_system(series, point, row["point"], d, inside, amplitude, tracking.signal))
+    thesis = sheets["thesis"]
+    flown = Case.of(result, scenario, row["point"], window, series.turbulence)
+    on = {name: grade_case(flown, sheet) for name, sheet in sheets.items()}
+    where = {"controller": series.controller, "series": series.label, "point": row["point"], "campaign": campaign.name}
+    row = {**row, "series_key": series.key(), "_verdicts": [r for name, sheet in sheets.items()
+                                                            for r in verdict_rows(on[name], sheet, where)]}
+    by_id = {v.spec: v for v in on["thesis"]}
+    row.update(verdict_columns("t72", by_id, VERDICT_SPECS["t72"]))
+    row.update(verdict_columns("sse", by_id, VERDICT_SPECS["sse"]))
+    row["t72_by_peak_rule"] = criteria.passes_by_peak_rule(row)
+    if "civil_rise_time" in by_id:
+        civil_metrics = window_metrics(flown, thesis, "civil_rise_time")
+        row["civil_window_s"] = civil_metrics and _length(flown, thesis, "civil_rise_time")
+        row.update(verdict_columns("civil", by_id, VERDICT_SPECS["civil"]))
+        limit = thesis.specs["civil_overshoot"].boundaries
+        row.update(civil_rise_time_s=civil_metrics["rise_time_s"],
+                   civil_settling_time_1pct_s=by_id["civil_settling_time"].value,
+                   civil_overshoot_pct=civil_metrics["overshoot_pct"],
+                   civil_overshoot_limit_pct=criteria.civil_overshoot_limit_pct(result.point.altitude_ft, limit),
+                   civil_final_error_pct=civil_metrics["steady_state_error_pct"])
+        window_civil = {v.spec: v for v in grade_case(flown, thesis.subset(VERDICT_SPECS["civil"].values(), "campaign"))}
+        row["window_civil_pass"] = verdict_columns("civil", window_civil, VERDICT_SPECS["civil"])["civil_pass"]
+    else:
+        row.update(civil_window_s=None, civil_graded=False, civil_pass=None,
+                   civil_reason="not graded: the civil requirement is a step's (7.5)")
+    full_run = scenario.metric_window_s(result.metadata["duration_s"])
+    if scenario.shape == "step" and tuple(window) != tuple(full_run):
+        whole = thesis.subset([*VERDICT_SPECS["t72"].values(), "steady_state_error", *VERDICT_SPECS["civil"].values()],
+                              "run")
+        long = {v.spec: v for v in grade_case(flown, whole)}
+        long_metrics = window_metrics(flown, whole, "steady_state_error")
+        t72, sse = verdict_columns("t72", long, VERDICT_SPECS["t72"]), verdict_columns("sse", long, VERDICT_SPECS["sse"])
+        civil = verdict_columns("civil", long, VERDICT_SPECS["civil"])
+        row.update(long_window_s=full_run[1] - full_run[0], long_settled=long_metrics["settled"],
+                   long_steady_state_error_pct=long_metrics["steady_state_error_pct"],
+                   long_t72_pass=t72["t72_pass"], long_t72_reason=t72["t72_reason"],
+                   long_sse_pass=sse["sse_pass"], long_sse_reason=sse["sse_reason"],
+                   long_civil_pass=civil["civil_pass"], long_civil_reason=civil["civil_reason"])
+    row.update(_equivalent_columns(flown, on, sheets))
     if series.scenario == "q-pulse" and result.status == "ok":
-        row.update(criteria.dropback(d["time_s"].to_numpy(), d["q_rad_s"].to_numpy(),
-                                     d["theta_pert_rad"].to_numpy(), window[1]))
+        row.update(criteria.dropback(result.data["time_s"].to_numpy(), result.data["q_rad_s"].to_numpy(),
+                                     result.data["theta_pert_rad"].to_numpy(), window[1]))
     return row
 
 
-def _equivalent_system(series, point, point_name, data, inside, amplitude, signal) -> dict:
-    """The equivalent-system grade of a step without turbulence: the short-period LOES of a q-step; the
-    closed loop's equivalent roll mode of a p-step (a first-order fit, MIL-F-8785C Table VII); its
-    equivalent Dutch roll of an r-step (the LOES form fitted to r, Table VI). Nothing for other runs."""
-    if series.turbulence or series.scenario not in ("q-step", "p-step", "r-step"):
+def _length(case, sheet, spec_id: str) -> float:
+    from harness.specs.grade import window_of
+
+    start, end = window_of(sheet.specs[spec_id], sheet, case)
+    return end - start
+
+
+def _equivalent_columns(flown, on: dict, sheets: dict) -> dict:
+    """The metrics table's equivalent-system columns: the fits (held zero and free) and the levels, with the note
+    of why a level is empty."""
+    name = flown.scenario.name
+    if flown.turbulence or name not in ("q-step", "p-step", "r-step"):
         return {}
-    time_s, response = data["time_s"][inside].to_numpy(), data[signal][inside].to_numpy()
-    if series.scenario == "q-step":
-        return equivalent_system_grade(time_s, response, amplitude, point, point_name)
-    y = (response - response[0]) / amplitude
-    if not np.all(np.isfinite(y)) or len(time_s) < 100:
+    fits = equivalent_systems(flown, sheets["handling"])
+    handling = {v.spec: v for v in on["handling"]}
+    if name == "p-step":
+        level, note = worst_level(handling, LEVEL_SPECS["roll_mode_level"])
+        return {"roll_time_constant_s": fits.get("roll_time_constant_s"), "roll_fit_rms": fits.get("roll_fit_rms"),
+                "roll_fit_note": note, "roll_mode_level": level}
+    if name == "r-step":
+        level, note = worst_level(handling, LEVEL_SPECS["dutch_roll_level"])
+        return {"dutch_roll_zeta": fits.get("dutch_roll_zeta"), "dutch_roll_omega_rad_s": fits.get("dutch_roll_omega_rad_s"),
+                "dutch_roll_fit_rms": fits.get("dutch_roll_fit_rms"), "dutch_roll_level": level,
+                "dutch_roll_fit_note": note}
+    if "loes_zeta" not in fits:
         return {}
-    if series.scenario == "p-step":
-        time_constant, rms = equivalent_systems.fit_roll_mode(time_s, y)
-        invalid = equivalent_systems.mismatch_reason("roll mode", rms)
-        return {"roll_time_constant_s": time_constant, "roll_fit_rms": rms, "roll_fit_note": invalid,
-                "roll_mode_level": None if invalid else criteria.roll_mode_level(time_constant)}
-    fit = equivalent_systems.fit_equivalent_system(time_s, y)
-    invalid = equivalent_systems.equivalent_system_validity(fit)
-    return {"dutch_roll_zeta": fit.zeta, "dutch_roll_omega_rad_s": fit.omega_rad_s, "dutch_roll_fit_rms": fit.rms_error,
-            "dutch_roll_level": None if invalid else criteria.dutch_roll_level(fit.zeta, fit.omega_rad_s,
-                                                                                flight_phase_category(point_name)),
-            "dutch_roll_fit_note": invalid}
+    level, note = worst_level(handling, LEVEL_SPECS["short_period_level"])
+    thesis_level, _ = worst_level({v.spec: v for v in on["thesis"]}, THESIS_LEVEL_SPECS)
+    free = fits.get("free") or {}
+    return {"loes_zeta": fits["loes_zeta"], "loes_omega_rad_s": fits["loes_omega_rad_s"],
+            "loes_delay_s": fits["loes_delay_s"], "loes_t_theta2_s": fits["loes_t_theta2_s"],
+            "loes_cap_1_s2": fits["loes_cap_1_s2"], "loes_rms": fits["loes_rms"], "loes_note": note,
+            "category": sheets["handling"].category(flown.point_name), "short_period_level": level,
+            "short_period_level_thesis_table_5_1": thesis_level,
+            **{f"loes_free_{k}": free.get(k) for k in ("zeta", "omega_rad_s", "delay_s", "t_theta2_s")}}
 
 
 def equivalent_system_grade(time_s, q_rad_s, amplitude_rad_s: float, point, point_name: str) -> dict:
-    """LOES fit of a pitch-rate step (from its start), 1/T_theta2 held at the airframe's -Zw / (1 - Zwdot) at the
-    point, and its MIL-F-8785C short-period level (and the level the thesis's Table 5.1 damping minima would
-    give); no level where the fit is not valid (equivalent_systems.equivalent_system_validity, in ``loes_note``)."""
-    y = (q_rad_s - q_rad_s[0]) / amplitude_rad_s
-    if not np.all(np.isfinite(y)) or len(time_s) < 100:
+    """The handling sheet's short-period reading of a pitch-rate step (from its start): the held-zero fit's
+    parameters and the level (Table IV damping, CAP and Table XIV delay, ``LEVEL_SPECS``), empty with the reason
+    (``loes_note``) where the equivalent system grades nothing (harness.specs.grade)."""
+    from harness.scenarios import scenario_by_name
+
+    t = np.asarray(time_s, float)
+    q = np.asarray(q_rad_s, float)
+    if not np.all(np.isfinite(q)) or len(t) < 100:
         return {}
-    derivatives = default_schedule().lookup_named(point.mach, point.altitude_ft)
-    inverse_t_theta2 = -derivatives["Zw"] / (1.0 - derivatives["Zwdot"])
-    fit = equivalent_systems.fit_equivalent_system(time_s, y, inverse_t_theta2_1_s=inverse_t_theta2)
-    n_alpha = n_alpha_at(point)
-    category = flight_phase_category(point_name)
-    invalid = equivalent_systems.equivalent_system_validity(fit)
-    levels = {"short_period_level": None, "short_period_level_thesis_table_5_1": None} if invalid else {
-        "short_period_level": criteria.short_period_level(fit.zeta, fit.omega_rad_s, n_alpha, category),
-        "short_period_level_thesis_table_5_1": criteria.short_period_level(
-            fit.zeta, fit.omega_rad_s, n_alpha, category, "thesis-table-5.1")}
-    return {"loes_zeta": fit.zeta, "loes_omega_rad_s": fit.omega_rad_s, "loes_delay_s": fit.delay_s,
-            "loes_t_theta2_s": fit.t_theta2_s, "loes_cap_1_s2": fit.cap(n_alpha), "loes_rms": fit.rms_error,
-            "loes_note": invalid, "category": category, **levels}
+    start = float(t[0])
+    frame = pd.DataFrame({"time_s": t, "q_rad_s": q, "q_cmd_rad_s": np.where(t >= start, amplitude_rad_s, 0.0),
+                          "elevator_rad": np.zeros_like(t), "alpha_rad": np.zeros_like(t), "beta_rad": np.zeros_like(t)})
+    scenario = scenario_by_name("q-step", {"start_s": start, "amplitude_deg_s": math.degrees(amplitude_rad_s)})
+    flown = Case(frame, scenario, point, point_name)
+    sheets = builtin_sheets()
+    on = {"handling": grade_case(flown, sheets["handling"].subset(LEVEL_SPECS["short_period_level"])),
+          "thesis": grade_case(flown, sheets["thesis"].subset(THESIS_LEVEL_SPECS))}
+    return _equivalent_columns(flown, on, sheets)
 
 
-def open_loop_levels(point_names=FOUR_POINTS) -> pd.DataFrame:
-    """MIL-F-8785C levels of the bare aircraft's modes at the points (linearised native plant)."""
-    from harness.flight_points import point_by_name
+def bare_aircraft_values(point) -> dict:
+    """The bare aircraft's modes at a point as the sheets' quantities (the linearised native plant)."""
     from harness.linear import lateral_modes, linearise, longitudinal_modes
+    from harness.specs.grade import time_to_double_s
 
+    longitudinal, lateral = linearise(point)
+    lon, lat = longitudinal_modes(longitudinal), lateral_modes(lateral)
+    sp, ph, dr = lon["short_period"], lon["phugoid"], lat["dutch_roll"]
+    n_alpha = n_alpha_at(point)
+    return {"loes_zeta": sp["zeta"], "loes_omega_rad_s": sp["omega_rad_s"], "loes_cap_1_s2": sp["omega_rad_s"] ** 2 / n_alpha,
+            "n_alpha_g_rad": n_alpha, "phugoid_zeta": ph["zeta"],
+            "phugoid_time_to_double_s": time_to_double_s(0.0, ph["zeta"], ph["omega_rad_s"]),
+            "roll_time_constant_s": -1.0 / lat["roll"]["eigenvalue_1_s"],
+            "spiral_time_to_double_s": time_to_double_s(lat["spiral"]["eigenvalue_1_s"]),
+            "dutch_roll_zeta": dr["zeta"], "dutch_roll_omega_rad_s": dr["omega_rad_s"],
+            "dutch_roll_zeta_omega_rad_s": dr["zeta"] * dr["omega_rad_s"]}
+
+
+def open_loop_levels(point_names=FOUR_POINTS, sheets: dict | None = None) -> pd.DataFrame:
+    """The bare aircraft's modes at the points (linearised native plant) and their levels on the handling sheet
+    (the short period's on the thesis's Table 5.1 beside it)."""
+    from harness.flight_points import point_by_name
+
+    sheets = builtin_sheets() if sheets is None else sheets
     rows = []
     for name in point_names:
-        point = point_by_name(name)
-        longitudinal, lateral = linearise(point)
-        lon, lat = longitudinal_modes(longitudinal), lateral_modes(lateral)
-        category = flight_phase_category(name)
-        sp = lon["short_period"]
-        n_alpha = n_alpha_at(point)
+        values = bare_aircraft_values(point_by_name(name))
+        handling = {v.spec: v for v in grade_values(values, sheets["handling"], "linear", name)}
+        thesis = {v.spec: v for v in grade_values(values, sheets["thesis"], "linear", name)}
         rows.append({
-            "point": name, "category": category,
-            "short_period_zeta": sp["zeta"], "short_period_omega_rad_s": sp["omega_rad_s"],
-            "cap_1_s2": sp["omega_rad_s"] ** 2 / n_alpha,
-            "short_period_level": criteria.short_period_level(sp["zeta"], sp["omega_rad_s"], n_alpha, category),
-            "phugoid_level": criteria.phugoid_level(lon["phugoid"]["zeta"], lon["phugoid"]["omega_rad_s"]),
-            "dutch_roll_level": criteria.dutch_roll_level(lat["dutch_roll"]["zeta"], lat["dutch_roll"]["omega_rad_s"],
-                                                          category),
-            "roll_mode_level": criteria.roll_mode_level(-1.0 / lat["roll"]["eigenvalue_1_s"]),
-            "spiral_level": criteria.spiral_level(lat["spiral"]["eigenvalue_1_s"], category),
-            "short_period_level_thesis_table_5_1": criteria.short_period_level(
-                sp["zeta"], sp["omega_rad_s"], n_alpha, category, "thesis-table-5.1"),
-            "dutch_roll_zeta": lat["dutch_roll"]["zeta"], "dutch_roll_omega_rad_s": lat["dutch_roll"]["omega_rad_s"],
-            "roll_time_constant_s": -1.0 / lat["roll"]["eigenvalue_1_s"],
+            "point": name, "category": sheets["handling"].category(name),
+            "short_period_zeta": values["loes_zeta"], "short_period_omega_rad_s": values["loes_omega_rad_s"],
+            "cap_1_s2": values["loes_cap_1_s2"],
+            "short_period_level": worst_level(handling, ("sp_damping", "sp_cap"))[0],
+            "phugoid_level": worst_level(handling, ("phugoid_damping", "phugoid_doubling"))[0],
+            "dutch_roll_level": worst_level(handling, LEVEL_SPECS["dutch_roll_level"])[0],
+            "roll_mode_level": worst_level(handling, LEVEL_SPECS["roll_mode_level"])[0],
+            "spiral_level": worst_level(handling, ("spiral",))[0],
+            "short_period_level_thesis_table_5_1": worst_level(thesis, THESIS_LEVEL_SPECS)[0],
+            "dutch_roll_zeta": values["dutch_roll_zeta"], "dutch_roll_omega_rad_s": values["dutch_roll_omega_rad_s"],
+            "roll_time_constant_s": values["roll_time_constant_s"],
         })
     return pd.DataFrame(rows)
+
+
+def bare_aircraft_verdicts(point_names=FOUR_POINTS, sheets: dict | None = None, backend: str = "native") -> pd.DataFrame:
+    """The verdicts table's rows of the bare aircraft (controller "none", series "bare aircraft") on every sheet."""
+    from harness.flight_points import point_by_name
+
+    sheets = builtin_sheets() if sheets is None else sheets
+    rows = []
+    for name in point_names:
+        values = bare_aircraft_values(point_by_name(name))
+        where = {"controller": "none", "series": "bare aircraft", "point": name, "campaign": "", "backend": backend}
+        for sheet in sheets.values():
+            rows += verdict_rows(grade_values(values, sheet, "linear", name), sheet, where)
+    return pd.DataFrame(rows, columns=VERDICT_COLUMNS)
+
+
+def margins_verdicts(margins: pd.DataFrame, sheets: dict | None = None, backend: str = "native") -> pd.DataFrame:
+    """The verdicts table's rows of the stability margins (margins_table's rows, series "stability margins"): a
+    margin beyond the searched range counts as the range's end; a law whose loop fails unaltered fails each at the
+    worst margin, with why."""
+    from harness.assess.margins import DELAY_LIMIT_S, SEARCH_RANGE_DB
+
+    sheets = builtin_sheets() if sheets is None else sheets
+    rows = []
+    for record in margins.to_dict("records"):
+        def known(key, end):
+            value = record.get(key)
+            return end if value is None or (isinstance(value, float) and math.isnan(value)) else value
+
+        values = {"gain_margin_upper_db": known("gain_margin_upper_db", SEARCH_RANGE_DB),
+                  "gain_margin_lower_db": known("gain_margin_lower_db", -SEARCH_RANGE_DB),
+                  "delay_margin_s": known("delay_margin_s", DELAY_LIMIT_S)}
+        notes = dict.fromkeys(values, record["note"]) if record.get("note") else None
+        where = {"controller": record["controller"], "series": "stability margins", "point": record["point"],
+                 "campaign": "", "backend": backend}
+        for sheet in sheets.values():
+            rows += verdict_rows(grade_values(values, sheet, "margins", record["point"], notes=notes), sheet, where)
+    return pd.DataFrame(rows, columns=VERDICT_COLUMNS)
 
 
 def window_dependent_verdicts(graded: pd.DataFrame) -> pd.DataFrame:
@@ -279,7 +351,8 @@ def levels_map(graded: pd.DataFrame) -> pd.DataFrame:
     picked = picked[picked["series"].str.contains("designed at cruise") | (picked["campaign"] != "ndi-design-points")]
     if "short_period_level" not in picked:
         return pd.DataFrame()
-    table = picked.pivot_table(index="controller", columns="point", values="short_period_level", aggfunc="first")
+    # every point flown, its column empty where no equivalent system grades (metrics.csv's loes_note says why)
+    table = picked.groupby(["controller", "point"], sort=False)["short_period_level"].first().unstack("point")
     order = [p for p in (*FOUR_POINTS, *APPENDIX_C_POINTS) if p in table.columns]
     return table[order]
 
@@ -347,9 +420,10 @@ def summary_table(graded: pd.DataFrame) -> pd.DataFrame:
     for (name, series), group in graded.groupby(["campaign", graded["series"].where(outside, "all")], sort=False):
         rows.append({"campaign": name, "series": series, "figures": CAMPAIGNS[name].figures, "runs": len(group),
                      "ok": int((group["status"] == "ok").sum()),
-                     "table_7_2_pass": int(group["t72_pass"].sum()),
-                     "steady_state_error_pass": int(group["sse_pass"].sum()),
-                     "civil_pass": int(group["civil_pass"].sum()) if group["civil_window_s"].notna().any() else None,
+                     "table_7_2_pass": int((group["t72_pass"] == True).sum()),  # noqa: E712  not graded: empty
+                     "steady_state_error_pass": int((group["sse_pass"] == True).sum()),  # noqa: E712
+                     "civil_pass": (int((group["civil_pass"] == True).sum())  # noqa: E712
+                                    if group["civil_window_s"].notna().any() else None),
                      "median_rise_s": group["rise_time_s"].median(),
                      "median_overshoot_pct": group["overshoot_pct"].median()})
     table = pd.DataFrame(rows)

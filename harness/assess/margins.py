@@ -268,7 +268,7 @@ OUTSIDE_TIME_LIMIT_S = 600.0  # wall time an outside controller's margin searche
 
 
 def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint],
-                  controllers: list[str] | None = None) -> pd.DataFrame:
+                  controllers: list[str] | None = None, params: dict | None = None) -> pd.DataFrame:
     """The nonlinear margins of each controller (its default parameters) at each point, the loop broken at
     the actuator of the law's own command (elevator for a pitch law, aileron for a lateral one): one row per
     law and point, and the reason where a law has none. ``controllers`` defaults to every built-in law with a
@@ -285,7 +285,8 @@ def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint]
     if controllers is None:
         controllers = [name for name, cls in BUILTIN_CONTROLLERS.items() if cls.scenario in channel_of]
     outside = [name for name in controllers if name not in BUILTIN_CONTROLLERS]
-    searches = {name: [Search(series_name(name, ()), lambda name=name: make_controller(name), point,
+    params = params or {}  # controller -> its parameters (assess --param, --params), else its defaults
+    searches = {name: [Search(series_name(name, ()), lambda name=name: make_controller(name, params.get(name)), point,
                               channel_of.get(declare(name, ())["scenario"], "elevator"))
                        for point in points] for name in controllers}
 

@@ -20,16 +20,16 @@ def outside_log() -> str:
     return str(OUTSIDE_LOG[0]) if OUTSIDE_LOG else os.devnull
 
 
-def add_outside_campaign(reference: str) -> str:
-    """A campaign grading an outside controller at the four points, q-step, beside the thesis's best
-    (adaptive P-SMC); its name starts with 'outside:'."""
+def add_outside_campaign(reference: str, params: dict | None = None) -> str:
+    """A campaign grading an outside controller (with ``params``, as --param and --params give them) at the four
+    points, q-step, beside the thesis's best (adaptive P-SMC); its name starts with 'outside:'."""
     from controllers.loading import declare
 
-    declare(reference)  # refuse a broken plug-in now, in one sentence: loaded in a child, never here
+    declare(reference, (dict(params or {}),))  # a broken plug-in or parameter refused now, in one sentence
     name = f"outside:{reference}"
     CAMPAIGNS[name] = Campaign(
         name, "-", f"Outside controller {reference} against the thesis's best, adaptive P-SMC, q-step",
-        (_s(f"{reference} (outside)", reference, "q-step", FOUR_POINTS),
+        (_s(f"{reference} (outside)", reference, "q-step", FOUR_POINTS, **(params or {})),
          _s("adaptive P-SMC (thesis's best)", "do-smc-p", "q-step", FOUR_POINTS)))
     return name
 

@@ -1,5 +1,5 @@
-"""The assessment's report: index.html, report.md and the CSV tables, and ``assess``, which runs, grades
-and reports.
+"""The assessment's report: index.html, report.md and the CSV tables (``write_report``); ``assess``, which runs,
+grades and reports, is harness.assess.pipeline's (importable from here as before).
 
 ``assess`` runs the named campaigns (all by default) on one backend, grades every response
 (harness.assess.grading), draws one figure per campaign (harness.assess.figures), and writes the report,
@@ -12,16 +12,16 @@ from __future__ import annotations
 import html
 import re
 from pathlib import Path
-from typing import Callable
 
 import pandas as pd
 
 from harness.assess import criteria
 from harness.assess.claims import equation_variants
 from harness.assess.knife_edges import knife_edges
-from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, run_campaigns
+from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, window_length_s
 from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart, lateral_windows_chart
-from harness.assess.scorecard import scorecard, scorecard_html, scorecard_table
+from harness.assess.design_card import LEAD_TEXT, SHEETS_TEXT, lead_html, lead_markdown, sheet_table
+from harness.assess.scorecard import is_variant, scorecard, scorecard_html, scorecard_table
 from harness.parallel import cores, map_forked, shares
 from harness.outputs import CSV_FLOAT_FORMAT
 from harness.assess.report_page import (  # noqa: F401  the tables, importable from here as before
@@ -29,8 +29,6 @@ from harness.assess.report_page import (  # noqa: F401  the tables, importable f
 )
 from harness.assess.grading import (
     DISAGREEMENT_CAUSES,
-    disagreements,
-    grade,
     levels_map,
     open_loop_levels,
     peak_rule_verdicts,
@@ -140,8 +138,6 @@ def draw_figures(names, runs: CampaignRuns, out: Path, graded: pd.DataFrame | No
     scorecard's handling-quality charts (under the key "scorecard"), drawn on every core."""
     jobs = []  # (campaign, drawing)
     card = scorecard(graded) if graded is not None else pd.DataFrame()
-    from harness.assess.scorecard import is_variant
-
     variants = card["series"].map(is_variant) if not card.empty else pd.Series(dtype=bool)
     for category, points in HQ_CHARTS.items():
         if not card.empty and card["point"].isin(points).any():
@@ -173,11 +169,21 @@ def draw_figures(names, runs: CampaignRuns, out: Path, graded: pd.DataFrame | No
 
 def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs: CampaignRuns,
                  claims: pd.DataFrame, disagreement: pd.DataFrame | None,
-                 figures: dict[str, list[Path]] | None = None, margins: pd.DataFrame | None = None) -> dict[str, Path]:
+                 figures: dict[str, list[Path]] | None = None, margins: pd.DataFrame | None = None,
+                 verdicts: pd.DataFrame | None = None, sheets: dict | None = None) -> dict[str, Path]:
     """The report's files in ``out``; ``figures`` as ``draw_figures`` gives them (drawn here when None);
-    ``margins`` as harness.assess.margins.margins_table gives them (no section without)."""
+    ``margins`` as harness.assess.margins.margins_table gives them (no section without); ``verdicts`` the verdicts
+    table (harness.assess.grading.grade_all), graded on ``sheets``."""
+    from harness.specs import builtin_sheets
+
+    sheets = builtin_sheets() if sheets is None else sheets
     out.mkdir(parents=True, exist_ok=True)
+    if verdicts is not None:
+        files_verdicts = out / "verdicts.csv"
+        verdicts.to_csv(files_verdicts, index=False, float_format=CSV_FLOAT_FORMAT)
     files = {"metrics": out / "metrics.csv", "claims": out / "thesis_vs_ours.csv", "levels": out / "levels.csv"}
+    if verdicts is not None:
+        files["verdicts"] = files_verdicts
     graded.to_csv(files["metrics"], index=False, float_format=CSV_FLOAT_FORMAT)
     claims.to_csv(files["claims"], index=False, float_format=CSV_FLOAT_FORMAT)
     levels = levels_map(graded)
@@ -201,15 +207,17 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     plant = plant_description(runs)
     windows = pd.DataFrame([{"campaign": n, "figures": CAMPAIGNS[n].figures,
                              "window_s": "plateau (5 s)" if CAMPAIGNS[n].series[0].scenario.endswith("pulse")
-                             else ("whole run" if CAMPAIGNS[n].window_s is None else f"{CAMPAIGNS[n].window_s:g}"),
+                             else ("whole run" if CAMPAIGNS[n].window_s is None
+                                   else f"{window_length_s(CAMPAIGNS[n], sheets['thesis']):g}"),
                              "source": CAMPAIGNS[n].window_source} for n in names])
-    card = scorecard(graded)
+    card = scorecard(graded, verdicts)
     files["scorecard"] = out / "scorecard.csv"
     card.to_csv(files["scorecard"], index=False, float_format=CSV_FLOAT_FORMAT)
     md = [f"# B747 flight-control assessment ({backend_name} backend)", "",
           "Metrics of every graded response, Table 7.2 verdicts (`t72_pass`), civil requirements and the "
           "short-period level of a fitted low-order equivalent system (MIL-F-8785C Class III).", "",
-          "## Scorecard", "", SCORECARD_TEXT, "", *_scorecard_markdown(card), "",
+          "## Scorecard", "", LEAD_TEXT, "", *lead_markdown(card), "", "### The thesis's verdicts over the whole run",
+          "", SCORECARD_TEXT, "", *_scorecard_markdown(card), "",
           HQ_TEXT, "", *[f"![handling qualities]({p.name})" for p in figures.get("scorecard", [])], "",
           "## Summary", "", markdown_table(summary), "",
           "## Short-period level (1-4) per controller and point", "",
@@ -221,7 +229,9 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
           "no boundary with a primary source was found (harness/criteria.py).", "",
           "## The thesis's claims against ours", "", CLAIMS_TEXT, "", markdown_table(claims_shown(claims)), ""]
     body = [f"<h1>B747 flight-control assessment ({html.escape(backend_name)} backend)</h1>",
-            "<h2>Scorecard</h2>", f"<p>{html.escape(SCORECARD_TEXT)}</p>", scorecard_html(card),
+            "<h2>Scorecard</h2>", f"<p>{html.escape(LEAD_TEXT)}</p>", *lead_html(card, verdicts),
+            "<details class='thesis-view'><summary>The thesis's verdicts over the whole run (thesis sheet)</summary>",
+            f"<p>{html.escape(SCORECARD_TEXT)}</p>", scorecard_html(card), "</details>",
             f"<p>{html.escape(HQ_TEXT)}</p>", *[_image_tag(p) for p in figures.get("scorecard", [])],
             "<h2>Summary</h2>", html_table(summary),
             "<h2>Short-period level (1-4) per controller and point</h2>",
@@ -237,6 +247,7 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         margins.to_csv(files["margins"], index=False, float_format=CSV_FLOAT_FORMAT)
         _margins_section(md, body, margins)
     _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
+    _section(md, body, "The specification sheets", [SHEETS_TEXT], sheet_table(sheets))
     _section(md, body, "Verdicts that depend on the window",
              ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from the "
               "one over the whole 29 s after the step, or whose civil verdict over the campaign's window "
@@ -300,8 +311,6 @@ def claims_shown(claims: pd.DataFrame) -> pd.DataFrame:
 
 def _scorecard_markdown(card: pd.DataFrame) -> list[str]:
     """The scorecard in Markdown: the laws at their defaults, then their variants under a heading of their own."""
-    from harness.assess.scorecard import is_variant
-
     if card.empty:
         return ["-"]
     variants = card["series"].map(is_variant)
@@ -326,58 +335,9 @@ def _margins_section(md: list, body: list, margins: pd.DataFrame) -> None:
                  ["Where the unaltered loop already fails the stability test, and how."], failures)
 
 
-# what each phase of an assessment takes, measured on 2 cores (benchmarks/assess_phases.py: simulate 3.5 s for
-# 70 series, grading 2.8 s, margins 9.5 s, figures and report 5.6 s; a JSBSim series about six native ones):
-# the progress bar's weights, whose pace it measures as it goes
-PHASE_SECONDS = {"series_native": 0.05, "series_jsbsim": 0.3, "grading_per_series": 0.045, "margins": 9.5,
-                 "report_per_series": 0.08}
+def __getattr__(name: str):  # the orchestrator, importable from here as before (it imports this module)
+    if name in ("assess", "PHASE_SECONDS"):
+        from harness.assess import pipeline
 
-
-def assess(names, make_backend: Callable, backend_name: str, out: Path, seed: int = 0,
-           progress: Callable | None = None, native_backend: Callable | None = None,
-           margins_backend: Callable | None = None, margins_of: list[str] | None = None) -> dict:
-    """Run, grade and report. Returns the written files and the tables. ``margins_backend`` (a backend
-    factory): also the stability margins at Table 7.3's points, on it, of ``margins_of`` (default every
-    thesis law; harness.assess.margins.margins_table)."""
-    from harness.assess.claims import thesis_claims
-    from harness.flight_points import THESIS_POINTS, point_by_name
-
-    # the bar counts expected seconds (PHASE_SECONDS), so that its time left, from the pace so far, holds
-    # through the phases after the runs as well as through them
-    n = sum(1 for _ in {s.key() for name in names for s in CAMPAIGNS[name].series})
-    run_s = PHASE_SECONDS["series_jsbsim" if backend_name == "jsbsim" else "series_native"]
-    phases = {"runs": n * run_s, "grading": n * PHASE_SECONDS["grading_per_series"]
-              + (n * (PHASE_SECONDS["series_native"] + PHASE_SECONDS["grading_per_series"]) if native_backend else 0),
-              "margins": PHASE_SECONDS["margins"] if margins_backend is not None else 0.0,
-              "report": n * PHASE_SECONDS["report_per_series"]}
-    total = sum(phases.values())
-
-    def at(phase: str) -> float:  # expected seconds done when ``phase`` starts
-        names_in_order = list(phases)
-        return sum(phases[p] for p in names_in_order[:names_in_order.index(phase)])
-
-    def running(done: int, _total: int, label: str) -> None:
-        progress(done / max(n, 1) * phases["runs"], total, label)
-
-    runs = run_campaigns(names, make_backend, seed, running if progress is not None else None)
-    if progress is not None:
-        progress(at("grading"), total, "grading every response (equivalent-system fits on every core)")
-    graded = grade(names, runs)
-    disagreement = None
-    if native_backend is not None:
-        native_runs = run_campaigns(names, native_backend, seed)
-        disagreement = disagreements(graded, grade(names, native_runs))
-    claims = thesis_claims(graded, runs)
-    margins = None
-    if margins_backend is not None:
-        from harness.assess.margins import margins_table
-
-        if progress is not None:
-            progress(at("margins"), total, "stability margins at the four points (on every core)")
-        margins = margins_table(margins_backend, [point_by_name(name) for name in THESIS_POINTS], margins_of)
-    if progress is not None:
-        progress(at("report"), total, "drawing the figures and writing the report")
-    files = write_report(out, backend_name, names, graded, runs, claims, disagreement, margins=margins)
-    if progress is not None:
-        progress(total, total, "report written")
-    return {"files": files, "graded": graded, "claims": claims, "summary": summary_table(graded), "margins": margins}
+        return getattr(pipeline, name)
+    raise AttributeError(name)

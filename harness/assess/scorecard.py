@@ -44,9 +44,11 @@ def _set_params(controller: str, params: tuple) -> tuple:
     return tuple((k, v) for k, v in params if k not in declared or declared[k].default != v)
 
 
-def scorecard(graded: pd.DataFrame) -> pd.DataFrame:
+def scorecard(graded: pd.DataFrame, verdicts: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per scored series and point: the series' name, the point, the verdicts, the level, the key
-    figures and the cell's grade (module docstring), the best series first."""
+    figures and the cell's grade (module docstring); with ``verdicts`` (the verdicts table) the handling sheet's
+    lead too (harness.assess.design_card: ``level``, ``design_margin``, ``limiting_spec``, ``handling_grade``,
+    ``not_graded``), the best series by it first."""
     rows, seen = [], set()
     by_row = {(r["campaign"], r["series"], r["point"]): r for r in graded.to_dict("records")}
     for name in dict.fromkeys(graded["campaign"]):
@@ -67,9 +69,16 @@ def scorecard(graded: pd.DataFrame) -> pd.DataFrame:
 
     edges = knife_edges(graded)
     on_edge = edges.groupby(["campaign", "series", "point"])["criterion"].agg(lambda c: "; ".join(dict.fromkeys(c)))
-    card["on_edge"] = [on_edge.get((c, label, p), "") for c, label, p in zip(card["campaign"], card.pop("label"),
+    card["on_edge"] = [on_edge.get((c, label, p), "") for c, label, p in zip(card["campaign"], card["label"],
                                                                                 card["point"])]
-    score = card.groupby("series", sort=False)["grade"].agg(lambda g: ((g == "fail").sum(), -(g == "pass").sum()))
+    ranked_by = "grade"
+    if verdicts is not None and len(verdicts):
+        from harness.assess.design_card import cell_verdicts, design_columns
+
+        lead = pd.DataFrame([design_columns(cell_verdicts(verdicts, row)) for row in card.to_dict("records")])
+        card = pd.concat([card, lead], axis=1)
+        ranked_by = "handling_grade"
+    score = card.groupby("series", sort=False)[ranked_by].agg(lambda g: ((g == "fail").sum(), -(g == "pass").sum()))
     order = {name: rank for rank, name in enumerate(sorted(score.index, key=lambda n: score[n]))}
     return card.sort_values("series", key=lambda s: s.map(order), kind="stable").reset_index(drop=True)
 

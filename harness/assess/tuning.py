@@ -1,23 +1,25 @@
 """Gain tuning on the batch plant: scipy's differential evolution, each generation one lockstep batch.
 
 A design is a value of every tuned parameter within its bounds; a generation of S designs at P points is
-S x P cases of one controller instance with per-case parameters (controllers.base), flown together. The
-cost of a design, the way the field's design optimisers set it (hard constraints first, then a soft
-objective among the designs that meet them; the worst case over the points):
+S x P cases of one controller instance with per-case parameters (controllers.base), flown together. Every case is
+graded on a specification sheet (default the handling sheet) by the assessment's own function,
+harness.specs.grade_case, and the cost of a design is CONDUIT's order of business, hard specs first, then soft
+ones, then the objective, on the worst case over the points:
 
-    cost(d) = max over cases c of [ 1000 V(d, c) + J(d, c) ],     1e6 for a case that fails
+    cost(d) = max over cases c of [ 1e5 H(d, c) + 1e3 S(d, c) + J(d, c) ],     1e6 for a case that fails
 
 the cases being the points, each with every uncertainty sample when robust tuning draws them (derivative
-scale factors drawn exactly as a sweep spec's [uncertainty] draws them, harness.sweep.spec), so that a
-design is judged on its worst point and sample:
+scale factors drawn exactly as a sweep spec's [uncertainty] draws them, harness.sweep.spec), H and S the sums of
+the hard and of the soft specs' design margins below zero (how far outside their Level 1 region or limit they
+are; a spec not graded adds nothing, a check-only spec nothing), and
 
-    V = [Table 7.2 fails] + [steady-state error fails] + [civil fails] + (short-period level - 1)
     J = integral of |y - y_c| dt / (A W)  +  0.1 (mean elevator rate / 60 deg/s)
 
-over the assessment's graded window W (10 s after the step, harness.assess.campaigns.STEP_WINDOW_S), A the
-demand amplitude; the verdicts and the level are the assessment's own (harness.assess.criteria, the
-equivalent-system fit of harness.assess.grading). A case that diverges or stops is a failure. The default
-design is one member of the first generation, so the best cost found is never worse than the default's.
+over the graded window W after the step (the sheet's step_window_s), A the demand amplitude. A case that stops
+before the window ends is a failure. The hard specs are the stability margins, a nonlinear margin search (up to
+40 runs) a case: with ``hard_margins`` (tune --margins) every design's are in its cost; without, the command grades
+them on the best design alone and warns when one fails, and when a gain ends on its bound. The default design is
+one member of the first generation, so the best cost found is never worse than the default's.
 """
 
 from __future__ import annotations
@@ -27,22 +29,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harness.assess import criteria
-from harness.assess.campaigns import STEP_WINDOW_S
-from harness.assess.grading import equivalent_system_grade
 from harness import progress
 from harness.errors import HarnessError
 from harness.units import parse_number
 from harness.flight_points import FlightPoint
 from harness.parallel import cores, map_forked, shares
 from harness.plant.actuators import actuator_specs
-from harness.results import result_metrics
 from harness.runner import Group, simulate_groups
 from harness.scenarios import scenario_by_name
+from harness.specs import Case, builtin_sheets, design_margin, grade_case
 
 FAILURE_COST = 1e6
-CONSTRAINT_WEIGHT = 1000.0
+HARD_WEIGHT = 1e5
+SOFT_WEIGHT = 1e3
+CONSTRAINT_WEIGHT = SOFT_WEIGHT  # the old name of the soft specs' weight
 ACTIVITY_WEIGHT = 0.1
+TUNING_SHEET = "handling"
 
 
 @dataclass
@@ -54,59 +56,77 @@ class Tuning:
     history: list[dict] = field(default_factory=list)  # per generation: its best cost and design
 
 
-def case_verdicts(result, scenario, point_name: str, point: FlightPoint) -> dict | None:
-    """The verdicts of one case over the graded window and the soft objective's two terms; None when the
-    case failed (module docstring)."""
-    if result.status != "ok":
+def case_verdicts(result, scenario, point_name: str, point: FlightPoint, sheet=None, thesis: bool = True) -> dict | None:
+    """One case graded on ``sheet`` (default the handling sheet): its specs' verdicts, its design margin and the
+    limiting spec, with ``thesis`` the thesis sheet's Table 7.2, steady-state error and civil verdicts, the
+    short-period level (as the assessment's metrics table has them; None where not graded), and the objective's two terms over the
+    graded window; None when the case stopped before the window ends (module docstring)."""
+    sheet = sheet or builtin_sheets()[TUNING_SHEET]
+    flown = Case.of(result, scenario, point_name)
+    window = (scenario.params["start_s"], scenario.params["start_s"] + sheet.constant("step_window_s"))
+    if result.stop and result.stop["time_s"] <= window[1]:
         return None
-    start = scenario.params["start_s"]
-    window = (start, start + STEP_WINDOW_S)
-    metrics = result_metrics(result.data, scenario, start + STEP_WINDOW_S, window)
     d = result.data
     inside = ((d["time_s"] >= window[0]) & (d["time_s"] <= window[1])).to_numpy()
     t, y = d["time_s"].to_numpy()[inside], d[scenario.tracking.signal].to_numpy()[inside]
     y_c = d[scenario.tracking.command].to_numpy()[inside]
-    amplitude = scenario.amplitude_rad()
     if len(t) < 3 or not np.all(np.isfinite(y)):
         return None
-    level = (equivalent_system_grade(t, y, amplitude, point, point_name).get("short_period_level")
-             if scenario.name == "q-step" else None)
+    verdicts = grade_case(flown, sheet)
+    margin, limiting = design_margin(verdicts, sheet.specs)
+    from harness.assess.grading import LEVEL_SPECS, VERDICT_SPECS, verdict_columns, worst_level
+
+    on_thesis = {v.spec: v for v in grade_case(flown, builtin_sheets()["thesis"])} if thesis else {}
+    on_sheet = {v.spec: v for v in verdicts}
     surface = d[f"{scenario.tracking.surface}_rad"].to_numpy()[inside]
     rate_limit = actuator_specs()[scenario.tracking.surface].rate_limit_rad_s
-    return {"t72_pass": criteria.table_7_2(metrics).passed, "sse_pass": criteria.steady_state_error(metrics).passed,
-            "civil_pass": criteria.civil_requirements(t, y, amplitude, point.altitude_ft, metrics["rise_time_s"],
-                                                      metrics["overshoot_pct"]).passed,
-            "short_period_level": level,
-            "tracking_error": float(np.sum(np.abs(y - y_c)[1:] * np.diff(t)) / (amplitude * STEP_WINDOW_S)),
+    amplitude, length = scenario.amplitude_rad(), window[1] - window[0]
+    return {"t72_pass": verdict_columns("t72", on_thesis, VERDICT_SPECS["t72"])["t72_pass"],
+            "sse_pass": verdict_columns("sse", on_thesis, VERDICT_SPECS["sse"])["sse_pass"],
+            "civil_pass": verdict_columns("civil", on_thesis, VERDICT_SPECS["civil"])["civil_pass"],
+            "short_period_level": worst_level(on_sheet, LEVEL_SPECS["short_period_level"])[0]
+            if scenario.name == "q-step" else None,
+            "design_margin": margin, "limiting_spec": limiting,
+            "verdicts": [{"spec": v.spec, "class": sheet.specs[v.spec].spec_class, "verdict": v.verdict,
+                          "margin": v.margin, "reason": v.reason} for v in verdicts],
+            "tracking_error": float(np.sum(np.abs(y - y_c)[1:] * np.diff(t)) / (amplitude * length)),
             "activity": float(np.mean(np.abs(np.diff(surface) / np.diff(t)))) / rate_limit}
 
 
-def case_cost(result, scenario, point_name: str, point: FlightPoint) -> float:
+def case_cost(result, scenario, point_name: str, point: FlightPoint, sheet=None) -> float:
     """The cost of one case (module docstring)."""
-    v = case_verdicts(result, scenario, point_name, point)
+    v = case_verdicts(result, scenario, point_name, point, sheet, thesis=False)
     if v is None:
         return FAILURE_COST
-    violations, soft = cost_terms(v, scenario.name)
-    return CONSTRAINT_WEIGHT * violations + soft
+    hard, soft, objective = cost_terms(v)
+    return HARD_WEIGHT * hard + SOFT_WEIGHT * soft + objective
 
 
-def cost_terms(v: dict, scenario_name: str) -> tuple[int, float]:
-    """A case's hard constraints failed (V of the module docstring: each verdict failed, each level above 1 on a
-    q-step, 3 without a valid equivalent system) and its soft objective J, from ``case_verdicts``."""
-    violations = (not v["t72_pass"]) + (not v["sse_pass"]) + (not v["civil_pass"])
-    if scenario_name == "q-step":
-        violations += 3 if v["short_period_level"] is None else v["short_period_level"] - 1
-    return violations, v["tracking_error"] + ACTIVITY_WEIGHT * v["activity"]
+def cost_terms(v: dict, scenario_name: str | None = None) -> tuple[float, float, float]:
+    """A case's hard and soft specs' design margins below zero, summed (H and S of the module docstring), and its
+    objective J, from ``case_verdicts``."""
+    shortfall = {"hard": 0.0, "soft": 0.0}
+    for verdict in v["verdicts"]:
+        if verdict["margin"] is not None and verdict["class"] in shortfall:
+            shortfall[verdict["class"]] += max(0.0, -verdict["margin"])
+    return shortfall["hard"], shortfall["soft"], v["tracking_error"] + ACTIVITY_WEIGHT * v["activity"]
 
 
-def run_duration_s(scenario) -> float:
-    """How long a tuning case flies: to just past the graded window after the step."""
-    return scenario.params["start_s"] + STEP_WINDOW_S + 0.5
+def run_duration_s(scenario, sheet=None) -> float:
+    """How long a tuning case flies: to just past the sheet's graded window after the step (its longest)."""
+    from harness.specs.grade import window_of
+
+    sheet = sheet or builtin_sheets()[TUNING_SHEET]
+    probe = Case(None, scenario, None, "")
+    specs = [s for s in sheet.specs.values() if scenario.name in s.manoeuvre and s.window not in ("none", "run", "campaign")]
+    ends = [window_of(s, sheet, probe, specs)[1] for s in specs]
+    return (max(ends) if ends else scenario.params["start_s"] + sheet.constant("step_window_s")) + 0.5
 
 
 def design_costs(make_controller, make_backend, designs: np.ndarray, names: list[str], fixed: dict,
                  points: list[tuple[str, FlightPoint]], scenario_name: str, samples: list[tuple] = ((),),
-                 per_case: bool = True, grading_workers: int | None = None) -> np.ndarray:
+                 per_case: bool = True, grading_workers: int | None = None, sheet=None,
+                 hard_margins: bool = False) -> np.ndarray:
     """The cost of each design (columns of ``designs``, one row per tuned parameter): all designs at all
     points and uncertainty samples (each a tuple of (derivative, scale factor)) as one batch, the worst
     case's cost each. ``make_backend(derivative_scales)`` builds the native plant for the batch. With
@@ -132,18 +152,53 @@ def design_costs(make_controller, make_backend, designs: np.ndarray, names: list
         for case in range(n_designs * n_combos):
             for quantity, factor in combos[case % n_combos][2]:
                 scales[TABLE_QUANTITIES.index(quantity), case] = factor
-    duration_s = run_duration_s(scenario)
+    duration_s = run_duration_s(scenario, sheet)
     results = [r for group in simulate_groups(make_backend(scales), groups, duration_s=duration_s) for r in group]
     cases = [(r, scenario, *combos[i % n_combos][:2]) for i, r in enumerate(results)]
     workers = cores() if grading_workers is None else grading_workers
-    costs = map_forked(lambda share: [case_cost(*case) for case in share], shares(cases, workers), workers)
+    costs = map_forked(lambda share: [case_cost(*case, sheet) for case in share], shares(cases, workers), workers)
     flat = np.array([c for share in costs for c in share])
+    if hard_margins:
+        flat = flat + HARD_WEIGHT * margin_shortfalls(make_controller, designs, names, fixed, combos, scenario, sheet)
     return flat.reshape(n_designs, n_combos).max(axis=1)
+
+
+def margin_shortfalls(make_controller, designs, names, fixed, combos, scenario, sheet=None) -> np.ndarray:
+    """Each design's hard specs (the sheet's stability margins) at each combination of point and sample, the sum
+    of their design margins below zero, from one nonlinear margin search a case (all in lockstep rounds,
+    harness.assess.margins.search_margins), graded as the assessment grades them; design-major, as the cases."""
+    import pandas as pd
+
+    from harness.assess.clearance import CHANNEL_OF
+    from harness.assess.grading import margins_verdicts
+    from harness.assess.margins import Search, search_margins
+    from harness.backend import make_backend
+
+    sheet = sheet or builtin_sheets()[TUNING_SHEET]
+    searches = []
+    for j in range(designs.shape[1]):
+        params = {**fixed, **{name: float(designs[i, j]) for i, name in enumerate(names)}}
+        for k, (name, point, sample) in enumerate(combos):
+            searches.append(Search(f"design {j}", lambda params=params: make_controller(params), point,
+                                   CHANNEL_OF[scenario.name], tuple(sample)))
+    answers = search_margins(searches, lambda **options: make_backend("native", **options))
+    rows = pd.DataFrame([{"controller": s.law, "point": f"{i}",
+                          "gain_margin_lower_db": a["gain_margin_db"]["lower"] if isinstance(a, dict) else None,
+                          "gain_margin_upper_db": a["gain_margin_db"]["upper"] if isinstance(a, dict) else None,
+                          "delay_margin_s": a["delay_margin_s"] if isinstance(a, dict) else None,
+                          "note": "" if isinstance(a, dict) else f"unaltered, {a}"}
+                         for i, (s, a) in enumerate(zip(searches, answers))])
+    verdicts = margins_verdicts(rows, {sheet.name: sheet})
+    # the category of each search's point decides nothing for the margins (their limits are flat)
+    hard = verdicts[verdicts["class"] == "hard"]
+    shortfall = (-hard["margin"].astype(float)).clip(lower=0.0).groupby(hard["point"].astype(int)).sum()
+    return np.array([shortfall.get(i, 0.0) for i in range(len(searches))])
 
 
 def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], default: dict[str, float],
          fixed: dict, points: list[tuple[str, FlightPoint]], scenario_name: str, budget: int, seed: int,
-         samples: list[tuple] = ((),), per_case: bool = True, client=None) -> Tuning:
+         samples: list[tuple] = ((),), per_case: bool = True, client=None, sheet=None,
+         hard_margins: bool = False) -> Tuning:
     """Differential evolution within ``bounds`` for about ``budget`` evaluations (designs), vectorised: each
     generation one batch, or, with a Dask ``client`` (harness.parallel.dask_client), one batch on each of its
     workers. A design's cost does not depend on its batch, so both give the same designs and costs. The
@@ -156,10 +211,11 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
     def costs_of(x: np.ndarray) -> np.ndarray:
         if client is None:
             return design_costs(make_controller, make_backend, x, names, fixed, points, scenario_name, samples,
-                                per_case)
+                                per_case, sheet=sheet, hard_margins=hard_margins)
         chunks = [c for c in np.array_split(x, workers, axis=1) if c.shape[1]]
         futures = [client.submit(design_costs, make_controller, make_backend, chunk, names, fixed, points,
-                                 scenario_name, samples, per_case, 1, pure=False) for chunk in chunks]
+                                 scenario_name, samples, per_case, 1, sheet, hard_margins, pure=False)
+                   for chunk in chunks]
         return np.concatenate(client.gather(futures))
 
     population = max(5, min(20, budget // 10 // len(names)))  # designs per generation: popsize x parameters

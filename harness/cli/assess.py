@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from harness.cli.common import check_seed, progress_bar
+from harness.cli.common import (
+    add_params_options, add_specs_option, check_seed, controller_params, progress_bar, sheets_of,
+)
 from harness.errors import HarnessError
 from harness.console import say
 
@@ -12,12 +14,17 @@ from harness.console import say
 def cmd_assess(args) -> int:
     from harness.assess.campaigns import CAMPAIGNS, backend_factory
     from harness.assess.outside import OUTSIDE_LOG, add_outside_campaign
-    from harness.assess.report import assess, markdown_table
+    from harness.assess.pipeline import assess
+    from harness.assess.report import markdown_table
     from harness.outputs import staged_folder
 
+    sheets = sheets_of(args)
+    params = controller_params(args)
+    if params and len(args.controller or []) != 1:
+        raise HarnessError("--param and --params set one controller's parameters: give it with one --controller.")
     names = args.campaign or ([] if args.controller else list(CAMPAIGNS))
     for reference in args.controller or []:
-        names.append(add_outside_campaign(reference))
+        names.append(add_outside_campaign(reference, params))
     unknown = [n for n in names if n not in CAMPAIGNS]
     if unknown:
         raise HarnessError(f"Unknown campaign '{unknown[0]}'; known campaigns: {', '.join(CAMPAIGNS)}.")
@@ -36,6 +43,7 @@ def cmd_assess(args) -> int:
     # campaigns; on the native plant on either backend (their ~3,000 trial runs would take JSBSim minutes)
     margins = None if args.no_margins or args.campaign else (lambda: native(False, 0))
     margins_of = args.controller or None
+    margin_params = {args.controller[0]: params} if params else None
     out = Path(args.out)
     # the report is written whole into a folder beside --out and takes its place at the end: an interrupted
     # or failed assessment leaves the previous report as it was
@@ -44,21 +52,22 @@ def cmd_assess(args) -> int:
         try:
             if args.backend == "native":
                 report = assess(names, native, "native", stage, args.seed, show_progress, margins_backend=margins,
-                                margins_of=margins_of)
+                                margins_of=margins_of, sheets=sheets, params=margin_params)
             else:
                 report = assess(names, jsbsim, "jsbsim", stage, args.seed, show_progress, native_backend=native,
-                                margins_backend=margins, margins_of=margins_of)
+                                margins_backend=margins, margins_of=margins_of, sheets=sheets, params=margin_params)
         finally:
             OUTSIDE_LOG.clear()
     say(markdown_table(report["summary"]))
     claims = report["claims"]
     if args.controller:  # an outside controller's assessment leads with its own verdicts
-        from harness.assess.scorecard import scorecard, series_name, verdict_lines
+        from harness.assess.design_card import design_lines
+        from harness.assess.scorecard import scorecard, series_name
 
-        lines = verdict_lines(scorecard(report["graded"]))
+        lines = design_lines(scorecard(report["graded"], report["verdicts"]))
         for reference in args.controller:
-            name = series_name(reference, ())
-            say(f"\n{name}: {lines.get(name, 'not scored (it flew no q-step at the four points)')}")
+            name = series_name(reference, tuple(params.items()))
+            say(f"\n{name} (handling sheet): {lines.get(name, 'not scored (it flew no q-step at the four points)')}")
     say(f"\n{len(claims)} thesis claims compared, {int((claims['reason'] != '').sum())} differ "
           f"(thesis_vs_ours.csv); report: {out / report['files']['index'].name}")
     return 0
@@ -89,4 +98,6 @@ def add_parsers(sub) -> None:
                              "assessment (about 8 s), an outside controller's with --controller (about 10 s); "
                              "none with --campaign")
     assess.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_specs_option(assess)
+    add_params_options(assess)
     assess.set_defaults(func=cmd_assess)

@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from harness.cli.common import add_time_limit_option, check_seed
+from harness.cli.common import add_params_options, add_specs_option, add_time_limit_option, check_seed
 from harness.console import say
 from harness.errors import HarnessError
 from harness.outputs import CSV_FLOAT_FORMAT, json_safe, whole
@@ -60,109 +60,135 @@ def _uncertainty(text: str | None) -> dict[str, float]:
 def cmd_clear(args) -> int:
     from controllers import make_controller
     from harness.assess import clearance
+    from harness.cli.common import controller_params, sheets_of
 
     check_seed(args.seed)
-    CRITERIA = {**clearance.CRITERIA, **clearance.MARGIN_CRITERIA}
     if args.scenario not in clearance.LEVELS:
         raise HarnessError(f"--scenario {args.scenario} is not accepted; the criteria are a rate step's: "
                            f"{', '.join(clearance.LEVELS)}.")
-    names = ([n.strip() for n in args.criteria.replace("margins", ",".join(clearance.MARGIN_CRITERIA)).split(",")]
-             if args.criteria else clearance.criteria_for(args.scenario))
-    unknown = [n for n in names if n not in CRITERIA]
-    if unknown or not names:
-        raise HarnessError(f"--criteria names '{(unknown or [''])[0]}'; accepted: {', '.join(CRITERIA)}.")
-    foreign = [n for n in names if n.endswith("_level") and n != clearance.LEVELS[args.scenario]]
-    if foreign:
-        raise HarnessError(f"--criteria {foreign[0]} is not graded on a {args.scenario}; its level is "
-                           f"{clearance.LEVELS[args.scenario]}.")
-    if not 20 <= args.budget <= MAX_BUDGET:
-        raise HarnessError(f"--budget {args.budget} is not accepted; give 20 to {MAX_BUDGET:,} closed-loop runs.")
+    sheets = sheets_of(args)
+    if args.sheet not in sheets:
+        raise HarnessError(f"--sheet {args.sheet} is not accepted; accepted: {', '.join(sheets)}.")
+    criteria = clearance.resolve_criteria(args.criteria, args.scenario, args.sheet, sheets)
+    if not 1 <= args.budget <= MAX_BUDGET:
+        raise HarnessError(f"--budget {args.budget} is not accepted; give 1 to {MAX_BUDGET:,} closed-loop runs.")
     if args.turbulence not in ("none", "moderate"):
         raise HarnessError(f"--turbulence {args.turbulence} is not accepted; accepted: none, moderate.")
     if args.workers is not None and args.workers < 1:
         raise HarnessError(f"--workers {args.workers} is not accepted; use 1 or more.")
     mach, altitude = _envelope(args.envelope)
     space = clearance.Space(mach, altitude, _uncertainty(args.uncertainty), args.turbulence == "moderate")
-    make_controller(args.controller)  # a bad name refused now, in one sentence
+    clearance.plan(args.budget, criteria, len(space.bounds()))  # a budget too small refused now, in one sentence
+    params = controller_params(args)
+    make_controller(args.controller, params)  # a bad name or parameter refused now, in one sentence
     clearance.WORKERS[:] = [] if args.workers is None else [args.workers]
     if args.scheduler is None:
-        return _clear(args, names, space)
+        return _clear(args, criteria, space, sheets, params)
     from harness.parallel import cores, dask_client
 
     with dask_client(args.scheduler, args.workers or cores()) as client:
         clearance.CLIENT[:] = [client]
         try:
-            return _clear(args, names, space)
+            return _clear(args, criteria, space, sheets, params)
         finally:
             clearance.CLIENT.clear()
 
 
-def _clear(args, names: list[str], space) -> int:
-    from controllers import make_controller
-    from harness.assess.clearance import CRITERIA, MARGIN_CRITERIA, monte_carlo, search, worst
+def _clear(args, criteria, space, sheets, params) -> int:
+    from harness.assess.clearance import monte_carlo, search, worst
     from harness.scenarios import scenario_by_name
 
-    CRITERIA = {**CRITERIA, **MARGIN_CRITERIA}
     mach, altitude = space.mach, space.altitude_ft
     scenario = scenario_by_name(args.scenario)
     start = time.perf_counter()
-    found = search(lambda: make_controller(args.controller), space, scenario, args.budget, args.seed, names)
+    law = _Law(args.controller, params)
+    found = search(law, space, scenario, args.budget, args.seed, criteria, sheets)
     records = found["records"]
     step_runs = sum(1 for r in records if "runs" not in r)
     margin_cases = sum(1 for r in records if "runs" in r)
-    carlo = monte_carlo(lambda: make_controller(args.controller), space, scenario, step_runs, args.seed,
-                        margin_cases) if args.compare_monte_carlo else None
+    carlo = monte_carlo(law, space, scenario, step_runs, args.seed, margin_cases, criteria,
+                        sheets) if args.compare_monte_carlo else None
     out = Path(args.out)
-    rows, files = [], {}
-    for name in names:
-        limit, unit, what = CRITERIA[name]
-        record = worst(records, name)
-        rows.append({"criterion": name, "what": what, "limit": limit, "unit": unit,
-                     "worst_margin": record["margins"][name], "cleared": record["margins"][name] >= 0.0,
-                     "worst_case": record["case"], "found_at_evaluation": found["found_at"][name],
-                     "monte_carlo_worst_margin": None if carlo is None else worst(carlo, name)["margins"][name]})
-        files[name] = _write_worst(out, name, record, space, scenario, args.controller)
+    rows, files, reproduced_runs = [], {}, 0
+    for criterion in criteria:
+        record = worst(records, criterion.name)
+        carlo_worst = None if carlo is None else worst(carlo, criterion.name)
+        described = criterion.describe(sheets)
+        rows.append({"criterion": criterion.name, "what": described["what"], "limit": described["limit"],
+                     "unit": described["unit"], "sheet": criterion.sheet, "specs": list(criterion.specs),
+                     "worst_margin": None if record is None else record["margins"][criterion.name],
+                     "cleared": None if record is None else record["margins"][criterion.name] >= 0.0,
+                     "worst_case": None if record is None else record["case"],
+                     "found_at_evaluation": found["found_at"][criterion.name],
+                     "not_graded_runs": sum(1 for r in records if criterion.name in r["margins"]
+                                            and r["margins"][criterion.name] is None),
+                     "monte_carlo_worst_margin": None if carlo_worst is None else carlo_worst["margins"][criterion.name]})
+        if record is not None:
+            files[criterion.name] = _write_worst(out, criterion, record, space, scenario, law, sheets)
+            reproduced_runs += files[criterion.name].pop("runs")
     files["history"] = str(_write_history(out, records))
-    files["map"] = str(_write_map(out, records, names, space))
+    files["map"] = str(_write_map(out, records, [c.name for c in criteria], space))
     report = {"controller": args.controller, "scenario": args.scenario, "budget": args.budget,
-              "evaluations": found["runs"], "seed": args.seed,
+              "evaluations": found["runs"] + reproduced_runs, "search_runs": found["runs"],
+              "reproduction_runs": reproduced_runs, "seed": args.seed, "sheet": args.sheet, "params": params,
               "space": {"mach": space.mach, "altitude_ft": space.altitude_ft, "fractions": space.fractions,
                         "turbulence": space.turbulence},
               "criteria": rows, "files": files, "wall_time_s": time.perf_counter() - start}
     if args.json:
         say(json.dumps(json_safe(report), indent=2))
         return 0
-    say(f"clearance of {args.controller} on {args.scenario}: {found['runs']} closed-loop runs in "
-        f"{report['wall_time_s']:.0f} s over Mach {mach[0]:g}-{mach[1]:g}, {altitude[0]:,.0f}-{altitude[1]:,.0f} ft"
-        + (f", {', '.join(f'{k} +-{v:g}' for k, v in space.fractions.items())}" if space.fractions else ""))
+    say(f"clearance of {args.controller} on {args.scenario}: {report['evaluations']} closed-loop runs (budget "
+        f"{args.budget}) in {report['wall_time_s']:.0f} s over Mach {mach[0]:g}-{mach[1]:g}, "
+        f"{altitude[0]:,.0f}-{altitude[1]:,.0f} ft"
+        + (f", {', '.join(f'{k} +-{v:g}' for k, v in space.fractions.items())}" if space.fractions else "")
+        + "; margins are design margins (+ inside Level 1 or the limit, - outside)")
     for row in rows:
         case = row["worst_case"]
-        carlo_text = "" if carlo is None else f"; Monte Carlo's worst {row['monte_carlo_worst_margin']:+.3g}"
+        if case is None:
+            say(f"  {row['criterion']:<24} not graded in any case flown (every one left the model's validity "
+                "inside its window, or its equivalent system grades nothing)")
+            continue
+        carlo_text = ("" if row["monte_carlo_worst_margin"] is None
+                      else f"; Monte Carlo's worst {row['monte_carlo_worst_margin']:+.3g}")
         say(f"  {row['criterion']:<24} {'cleared' if row['cleared'] else 'NOT cleared':<12} worst margin "
-            f"{row['worst_margin']:+.3g} {row['unit']} at M {case['mach']:.3f}, {case['altitude_ft']:,.0f} ft"
-            f"{carlo_text}")
+            f"{row['worst_margin']:+.3g} at M {case['mach']:.3f}, {case['altitude_ft']:,.0f} ft{carlo_text}"
+            + (f" ({row['not_graded_runs']} runs not graded on it)" if row["not_graded_runs"] else ""))
     say(f"  the worst cases' runs, the search history and the map are in {out}")
     return 0
 
 
-def _write_worst(out: Path, name: str, record: dict, space, scenario, controller: str) -> dict:
-    """The worst case flown again alone, written as ``run`` writes one, with its margin reproduced."""
+class _Law:
+    """The controller a clearance flies, with its parameters (picklable, for the cores and a Dask cluster)."""
+
+    def __init__(self, name: str, params: dict):
+        self.name, self.params = name, dict(params)
+
+    def __call__(self):
+        from controllers import make_controller
+
+        return make_controller(self.name, self.params)
+
+
+def _write_worst(out: Path, criterion, record: dict, space, scenario, law, sheets) -> dict:
+    """The worst case flown again alone, written as ``run`` writes one, with its margin reproduced and the runs
+    that took (``runs``)."""
     import numpy as np
 
-    from controllers import make_controller
-    from harness.assess.clearance import evaluate, vector
+    from harness.assess.clearance import CHANNEL_OF, MARGIN_RUNS_PER_CASE, evaluate, evaluate_margins, vector
     from harness.outputs import write_run
 
-    from harness.assess.clearance import MARGIN_CRITERIA, evaluate_margins
-
     x = np.array([vector(space, record["case"])])
-    (again,) = evaluate(lambda: make_controller(controller), space, scenario, x)
-    from harness.assess.clearance import CHANNEL_OF
-
-    reproduced = (evaluate_margins(lambda: make_controller(controller), space, x, CHANNEL_OF[scenario.name])[0]
-                  if name in MARGIN_CRITERIA else again)["margins"][name]
-    summary = write_run(again["result"], out, f"worst_{name}", plot=True)  # the case's own q-step, unaltered
-    return {"csv": summary["csv"], "png": summary.get("png"), "json": summary["json"], "reproduced_margin": reproduced}
+    (again,) = evaluate(law, space, scenario, x, True, [criterion] if not criterion.margins else None, sheets)
+    runs = 1
+    if criterion.margins:
+        reproduced = evaluate_margins(law, space, x, CHANNEL_OF[scenario.name], [criterion], sheets)[0]
+        runs += min(MARGIN_RUNS_PER_CASE - 1, int(round(reproduced["runs"])))
+        margin = reproduced["margins"][criterion.name]
+    else:
+        margin = again["margins"][criterion.name]
+    summary = write_run(again["result"], out, f"worst_{criterion.name.replace(':', '_')}", plot=True)
+    return {"csv": summary["csv"], "png": summary.get("png"), "json": summary["json"], "reproduced_margin": margin,
+            "runs": runs}
 
 
 def _write_history(out: Path, records: list[dict]) -> Path:
@@ -196,7 +222,9 @@ def _write_map(out: Path, records: list[dict], names: list[str], space) -> Path:
     for ax, name in zip(axes.flat, names):
         grid = np.full((cells, cells), np.nan)
         for a, b, r in zip(i, j, records):
-            grid[b, a] = np.nanmin([grid[b, a], r["margins"].get(name, np.nan)])
+            margin = r["margins"].get(name)
+            if margin is not None and not margin >= grid[b, a]:  # the smaller, or the first (NaN: none yet)
+                grid[b, a] = margin
         span = np.nanmax(np.abs(grid)) if np.isfinite(grid).any() else 1.0
         image = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=-span, vmax=span, aspect="auto",
                           extent=(*space.mach, space.altitude_ft[0] / 1000, space.altitude_ft[1] / 1000))
@@ -219,18 +247,27 @@ def add_parsers(sub) -> None:
                                          "uncertainties, found by differential evolution")
     clear.add_argument("--controller", required=True, help="a built-in or installed name, module:Class or file.py:Class")
     clear.add_argument("--criteria", default=None, metavar="LIST",
-                       help="criteria, comma-separated (default: all of harness.assess.clearance.CRITERIA, the "
-                            "q-step's); 'margins' adds the nonlinear gain margins, a margin search a case")
+                       help="specs of --sheet (or SHEET:SPEC, or the names clear has always taken: "
+                            "overshoot_ss_pct, short_period_level, ...), comma-separated (default: every spec of the "
+                            "sheet the step is graded on); 'margins' the nonlinear stability margins, a margin search "
+                            "(40 runs) a case")
+    clear.add_argument("--sheet", default="handling", help="the specification sheet the criteria are read from "
+                       "(default handling; thesis)")
+    add_specs_option(clear)
+    add_params_options(clear)
     clear.add_argument("--envelope", default=None, metavar="M1:M2,H1:H2",
                        help="a Mach and altitude box (default: the data envelope)")
     clear.add_argument("--uncertainty", default=None, metavar="Q=FRACTION,...",
                        help="derivatives scaled within +-FRACTION, e.g. Mq=0.2,Mde=0.2 (default: none)")
     clear.add_argument("--turbulence", default="none", help="none (default) or moderate: the seed is searched too")
     clear.add_argument("--scenario", default="q-step", help="the step flown: q-step (default), p-step or r-step")
-    clear.add_argument("--budget", type=int, default=200, help="closed-loop runs of the search (default 200)")
+    clear.add_argument("--budget", type=int, default=200,
+                       help="closed-loop runs, never exceeded, the worst cases flown again included (default 200); "
+                            "one too small for the criteria is refused with the smallest that works")
     clear.add_argument("--seed", type=int, default=0, help="the search's seed (default 0)")
     clear.add_argument("--compare-monte-carlo", action="store_true",
-                       help="also spend the same runs on a Latin hypercube and report its worst margins")
+                       help="also spend the same runs again on a Latin hypercube and report its worst margins "
+                            "(outside the budget)")
     clear.add_argument("--workers", type=int, default=None,
                        help="cores a generation is dealt over, one lockstep batch each (default: all); with "
                             "--scheduler local, the LocalCluster's workers")

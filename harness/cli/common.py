@@ -95,3 +95,59 @@ def add_time_limit_option(parser) -> None:
     parser.add_argument("--time-limit-s", type=float, default=CASE_TIME_LIMIT_S,
                         help="with an outside controller: the wall time it may take to load or to fly a case before "
                              f"the command stops it (default {CASE_TIME_LIMIT_S:g})")
+
+
+def add_specs_option(parser) -> None:
+    """--specs FILE: a specification file overriding or adding to the built-in sheets (docs/specs.md)."""
+    parser.add_argument("--specs", default=None, metavar="FILE",
+                        help="a TOML file overriding any spec or constant of the built-in sheets, or adding specs of "
+                             "your own (docs/specs.md; 'b747-harness specs' lists them)")
+
+
+def sheets_of(args) -> dict:
+    """The specification sheets a command grades on: the built-in ones with --specs on top, refused in one
+    sentence when the file is bad."""
+    from harness.specs import load_sheets
+
+    return load_sheets(getattr(args, "specs", None))
+
+
+def add_params_options(parser, with_param: bool = True) -> None:
+    """--param NAME=VALUE (repeatable) and --params FILE: the controller's parameters (a file as tune writes it)."""
+    if with_param:
+        parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                            help="controller parameter (repeatable; over --params)")
+    parser.add_argument("--params", default=None, metavar="FILE",
+                        help="controller parameters from a TOML file, e.g. the best_params.toml tune writes")
+
+
+def controller_params(args) -> dict:
+    """The controller's parameters: --params FILE's (its [params] table; a file naming another controller is
+    refused), then each --param NAME=VALUE over them."""
+    params: dict = {}
+    path = getattr(args, "params", None)
+    if path:
+        params = read_params_file(path, getattr(args, "controller", None))
+    return {**params, **parse_assignments(getattr(args, "param", []) or [], "--param")}
+
+
+def read_params_file(path: str, controller: str | None) -> dict:
+    from pathlib import Path
+
+    from harness.specs.sheet import tomllib
+
+    if not Path(path).is_file():
+        raise HarnessError(f"--params {path} is not a file; give a TOML file with a [params] table (tune --out writes "
+                           "best_params.toml).")
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise HarnessError(f"--params {path} cannot be read as TOML: {exc}.") from None
+    params = data.get("params")
+    if not isinstance(params, dict) or not params:
+        raise HarnessError(f"--params {path} has no [params] table of NAME = VALUE; tune --out writes one.")
+    named = data.get("controller")
+    if named is not None and controller is not None and named != controller:
+        raise HarnessError(f"--params {path} holds parameters of '{named}', not of --controller {controller}.")
+    return dict(params)

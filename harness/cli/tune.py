@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from harness.cli.common import add_time_limit_option, check_seed
+from harness.cli.common import add_specs_option, add_time_limit_option, check_seed
 from harness.console import say
 from harness.errors import HarnessError
 from harness.outputs import CSV_FLOAT_FORMAT, json_safe, whole
@@ -27,7 +27,13 @@ def cmd_tune(args) -> int:
     from harness.runner import simulate
     from harness.scenarios import scenario_by_name
 
+    from harness.cli.common import sheets_of
+
     check_seed(args.seed)
+    sheets = sheets_of(args)
+    if args.sheet not in sheets:
+        raise HarnessError(f"--sheet {args.sheet} is not accepted; accepted: {', '.join(sheets)}.")
+    sheet = sheets[args.sheet]
     declared = getattr(resolve_controller(args.controller), "parameters", {})
     bounds = parse_bounds(args.param, declared)
     fixed = parse_assignments(args.fixed, "--fixed")
@@ -62,7 +68,8 @@ def cmd_tune(args) -> int:
         def run(client=None):
             return tune(lambda params: make_controller(args.controller, params),
                         lambda scales: make_backend("native", derivative_scales=scales), bounds, default, fixed,
-                        points, args.scenario, args.budget, args.seed, samples, per_case=builtin, client=client)
+                        points, args.scenario, args.budget, args.seed, samples, per_case=builtin, client=client,
+                        sheet=sheet, hard_margins=args.margins)
 
         if args.scheduler is None:
             return run()
@@ -84,67 +91,141 @@ def cmd_tune(args) -> int:
             raise HarnessError(f"Controller '{args.controller}' stopped the tuning: {outcome.failure}.")
         result = outcome.value
     confirmed = {}
-    for backend in ("native", "jsbsim"):  # the best design flown afresh, alone, on both backends
+    # the best design flown afresh, alone, on both backends, long enough for the thesis sheet's verdicts too
+    duration_s = max(run_duration_s(scenario, sheet), run_duration_s(scenario, sheets["thesis"]))
+    for backend in ("native", "jsbsim"):
         controller = make_controller(args.controller, {**fixed, **result.best})
-        runs = simulate(make_backend(backend), controller, scenario, [p for _, p in points],
-                        duration_s=run_duration_s(scenario))
+        runs = simulate(make_backend(backend), controller, scenario, [p for _, p in points], duration_s=duration_s)
         for (name, point), run in zip(points, runs):
-            confirmed.setdefault(name, {})[backend] = case_verdicts(run, scenario, name, point) or {"status": run.status}
+            confirmed.setdefault(name, {})[backend] = (case_verdicts(run, scenario, name, point, sheet)
+                                                       or {"status": run.status})
         progress.advance(len(points), f"the best design flown afresh on {backend}")
+    hard = _hard_specs(args, {**fixed, **result.best}, points, scenario, sheet, builtin)
     progress.finish("tuned")
+    on_bound = [name for name, (low, high) in bounds.items()
+                if min(result.best[name] - low, high - result.best[name]) <= BOUND_FRACTION * (high - low)]
     report = {"controller": args.controller, "scenario": args.scenario, "points": [n for n, _ in points],
               "samples": [dict(s) for s in samples if s],
               "bounds": bounds, "seed": args.seed, "best": result.best, "cost": result.cost,
               "default": default, "default_cost": result.default_cost, "evaluations": result.evaluations,
-              "history": result.history, "verdicts": confirmed, "wall_time_s": time.perf_counter() - start}
+              "history": result.history, "verdicts": confirmed, "sheet": sheet.name, "hard_specs": hard,
+              "design_margin": _design_margin(confirmed, hard), "on_bound": on_bound, "margins_in_cost": args.margins,
+              "wall_time_s": time.perf_counter() - start}
     if args.out:
         _write_history(Path(args.out), result.history)
-        report["files"] = [str(Path(args.out) / "history.csv"), str(Path(args.out) / "history.png")]
+        _write_params(Path(args.out), args.controller, {**fixed, **result.best}, report)
+        report["files"] = [str(Path(args.out) / name) for name in ("history.csv", "history.png", "best_params.toml")]
     if args.json:
         say(json.dumps(json_safe(report), indent=2))
         return 0
     say(f"tuned {args.controller} on {args.scenario} at {', '.join(n for n, _ in points)}: "
         f"{result.evaluations} designs in {report['wall_time_s']:.0f} s")
     _say_tuning(report, bounds, default, result, confirmed)
+    if args.out:
+        say(f"  best gains in {Path(args.out) / 'best_params.toml'} (run, assess, margins and clear take it as "
+            "--params FILE); history.csv and history.png beside it")
     return 0
 
 
-VERDICT_NAMES = {"t72_pass": "Table 7.2", "sse_pass": "steady-state error", "civil_pass": "civil"}
+BOUND_FRACTION = 0.01  # a gain within this fraction of its range from a bound has ended on it: the bound decides it
+
+
+def _hard_specs(args, params: dict, points, scenario, sheet, builtin: bool) -> list[dict]:
+    """The sheet's hard specs (the stability margins, a margin search a point) of the best design, graded as the
+    assessment grades them (harness.assess.grading.margins_verdicts), at each tuning point; none for a step whose
+    loop the margins do not break, or an outside controller (its margins: b747-harness margins)."""
+    from harness.assess.clearance import CHANNEL_OF
+    from harness.assess.grading import margins_verdicts
+    from harness.assess.margins import Search, search_margins
+    from harness.backend import make_backend
+
+    if not builtin or scenario.name not in CHANNEL_OF or not any(s.spec_class == "hard" for s in sheet.specs.values()):
+        return []
+    from controllers import make_controller
+
+    searches = [Search(args.controller, lambda: make_controller(args.controller, params), point,
+                       CHANNEL_OF[scenario.name]) for _, point in points]
+    answers = search_margins(searches, lambda **options: make_backend("native", **options))
+    import pandas as pd
+
+    rows = pd.DataFrame([{"controller": args.controller, "point": name,
+                          "gain_margin_lower_db": a["gain_margin_db"]["lower"] if isinstance(a, dict) else None,
+                          "gain_margin_upper_db": a["gain_margin_db"]["upper"] if isinstance(a, dict) else None,
+                          "delay_margin_s": a["delay_margin_s"] if isinstance(a, dict) else None,
+                          "note": "" if isinstance(a, dict) else f"unaltered, {a}"}
+                         for (name, _), a in zip(points, answers)])
+    verdicts = margins_verdicts(rows, {sheet.name: sheet})
+    return verdicts[["point", "spec", "verdict", "margin", "reason", "value"]].to_dict("records")
+
+
+def _design_margin(confirmed: dict, hard: list[dict]) -> dict:
+    """The best design's design margin on native at each point: its worst spec's, hard specs included, named."""
+    margins = {}
+    for name, by_backend in confirmed.items():
+        v = by_backend["native"]
+        candidates = [(v["design_margin"], v["limiting_spec"])] if v.get("design_margin") is not None else []
+        candidates += [(h["margin"], h["spec"]) for h in hard if h["point"] == name and h["margin"] is not None]
+        margins[name] = dict(zip(("margin", "spec"), min(candidates))) if candidates else {"margin": None, "spec": ""}
+    return margins
+
+
+def _write_params(out: Path, controller: str, params: dict, report: dict) -> None:
+    """best_params.toml: the best design's parameters as --params FILE reads them."""
+    lines = [f"# written by b747-harness tune: {controller} on {report['scenario']} at {', '.join(report['points'])}, "
+             f"cost {report['cost']:.12g} (default {report['default_cost']:.12g})", f"controller = {json.dumps(controller)}",
+             "", "[params]"]
+    for name, value in params.items():
+        lines.append(f"{name} = {json.dumps(value) if isinstance(value, str) else repr(float(value))}")
+    with whole(out / "best_params.toml") as temporary:
+        Path(temporary).write_text("\n".join(lines) + "\n")
 
 
 def _say_tuning(report: dict, bounds: dict, default: dict, result, confirmed: dict) -> None:
-    """The tuning's result as a reader wants it: the gains (default, best, bounds), the cost and its terms, the
-    verdicts the best design still fails, and where its level differs between the backends."""
-    from harness.assess.tuning import ACTIVITY_WEIGHT, CONSTRAINT_WEIGHT, cost_terms
+    """The tuning's result as a reader wants it: the gains (default, best, bounds) and those that ended on a bound,
+    the cost and its terms, the design margin at each point with its limiting spec, the hard specs failed, and
+    where the level differs between the backends."""
+    from harness.assess.tuning import ACTIVITY_WEIGHT, HARD_WEIGHT, SOFT_WEIGHT, cost_terms
     from harness.units import readable_number as number
 
     say(f"  {'parameter':<14} {'default':>9} {'best':>9}  bounds")
     for name, (low, high) in bounds.items():
         say(f"  {name:<14} {number(default[name]):>9} {number(result.best[name]):>9}  {number(low)} to {number(high)}")
-    native = {name: v["native"] for name, v in confirmed.items() if "t72_pass" in v["native"]}
-    failing = {name: [VERDICT_NAMES[k] for k in VERDICT_NAMES if not v[k]]
-               + ([f"Level {v['short_period_level']}"] if v.get("short_period_level") not in (None, 1) else [])
-               for name, v in native.items()}
-    def terms(v: dict) -> tuple[int, float]:
-        return cost_terms(v, report["scenario"])
+    for name in report["on_bound"]:
+        say(f"  warning: {name} ended on its bound ({number(result.best[name])} in {number(bounds[name][0])} to "
+            f"{number(bounds[name][1])}): the bound, not the criteria, decides it; widen it and tune again")
+    native = {name: v["native"] for name, v in confirmed.items() if "verdicts" in v["native"]}
+
+    def terms(name: str) -> tuple[float, float, float]:  # the hard specs' shortfall from the best design's margins
+        _, soft, objective = cost_terms(native[name])
+        hard = sum(max(0.0, -h["margin"]) for h in report["hard_specs"] if h["point"] == name and h["margin"] is not None)
+        return hard, soft, objective
 
     if native:
-        worst = max(native, key=lambda name: CONSTRAINT_WEIGHT * terms(native[name])[0] + terms(native[name])[1])
-        hard, soft = terms(native[worst])
+        worst = max(native, key=lambda name: sum(w * x for w, x in zip((HARD_WEIGHT, SOFT_WEIGHT, 1.0), terms(name))))
+        hard, soft, objective = terms(worst)
+        reported = "" if report["margins_in_cost"] else ", reported: in the cost with --margins"
         say(f"  cost {number(result.cost, 6)} (default {number(result.default_cost, 6)}): the worst case's "
-            f"{CONSTRAINT_WEIGHT:g} x {hard} hard constraints failed (a verdict failed, a level above 1) + "
-            f"{number(soft)} (tracking error + {ACTIVITY_WEIGHT:g} x surface activity); the worst nominal point "
-            f"flown afresh: {worst}")
-    for name, what in failing.items():
-        if what:
-            say(f"  still failing at {name}: {', '.join(what)}")
+            f"{HARD_WEIGHT:g} x {number(hard)} (hard specs' margins below 0{reported})"
+            f" + {SOFT_WEIGHT:g} x {number(soft)} (soft specs') + {number(objective)} (tracking error + "
+            f"{ACTIVITY_WEIGHT:g} x surface activity), on the {report['sheet']} sheet; the worst nominal point flown "
+            f"afresh: {worst}")
+    for name, margin in report["design_margin"].items():
+        if margin["margin"] is None:
+            say(f"  at {name}: no spec graded")
+            continue
+        failing = [v["spec"] for v in native.get(name, {}).get("verdicts", []) if v["margin"] is not None
+                   and v["margin"] < 0 and v["class"] != "check-only"]
+        failing += [h["spec"] for h in report["hard_specs"] if h["point"] == name and h["margin"] is not None
+                    and h["margin"] < 0]
+        say(f"  at {name}: design margin {margin['margin']:+.3g} ({margin['spec']})"
+            + (f"; failing {', '.join(failing)}" if failing else ""))
     for name, by_backend in confirmed.items():
         levels = {backend: v.get("short_period_level") for backend, v in by_backend.items()}
         if len(set(levels.values())) > 1:
             say(f"  at {name} the short-period level differs between the backends: "
                 + ", ".join(f"{backend} {level if level is not None else 'none'}" for backend, level in levels.items()))
         for backend, v in by_backend.items():
-            if "t72_pass" not in v:
+            if "verdicts" not in v:
                 say(f"  at {name} the best design does not fly on {backend}: {v.get('status')}")
 
 
@@ -218,7 +299,16 @@ def add_parsers(sub) -> None:
                       help="evaluate each generation on a Dask cluster, one batch per worker: a scheduler address, "
                            "or local for a LocalCluster (as sweeps do; the same designs and costs as without)")
     tune.add_argument("--workers", type=int, default=None, help="with --scheduler local: its workers (default: the cores)")
-    tune.add_argument("--out", default=None, metavar="DIR", help="write history.csv and history.png into DIR")
+    tune.add_argument("--out", default=None, metavar="DIR",
+                      help="write history.csv, history.png and best_params.toml (the best gains, as --params FILE "
+                           "reads them) into DIR")
+    tune.add_argument("--sheet", default="handling", help="the specification sheet a design is graded on (default "
+                      "handling; thesis)")
+    add_specs_option(tune)
+    tune.add_argument("--margins", action="store_true",
+                      help="grade every design's hard specs (the stability margins: a margin search of up to 40 runs a "
+                           "point) in its cost, hard specs first as CONDUIT does; without, only the best design's are "
+                           "graded, and reported")
     tune.add_argument("--json", action="store_true", help="print one JSON object")
     add_time_limit_option(tune)
     tune.set_defaults(func=cmd_tune)

@@ -62,6 +62,7 @@ def _record(case: Case, status: str, reason: str | None, metrics: dict) -> dict:
     row["status"], row["reason"] = status, reason
     row.update({k: metrics.get(k) for k in METRIC_KEYS})
     row["short_period_level"] = metrics.get("short_period_level")
+    row["short_period_note"] = metrics.get("short_period_note")
     return row
 
 
@@ -118,7 +119,7 @@ def _run_unit(cases, levels, histories, time_limit_s):
     for case, result in zip(cases, results):
         metrics = dict(result.metrics)
         if levels and case.scenario == "q-step" and result.status == "ok":
-            metrics["short_period_level"] = _level(case, result)
+            metrics["short_period_level"], metrics["short_period_note"] = _level(case, result)
         # a plug-in that raises, returns the wrong shape or blocks fails its case (the runner says how)
         status = "failed" if result.status in ("controller-error", "timeout") else result.status
         records.append(_record(case, status, result.stop["reason"] if result.stop else None, metrics))
@@ -130,19 +131,21 @@ def _run_unit(cases, levels, histories, time_limit_s):
     return records, frames
 
 
-def _level(case: Case, result) -> int | None:
+def _level(case: Case, result) -> tuple[int | None, str]:
+    """The handling sheet's short-period level of a case that ran its duration inside the model (its status ok),
+    and why there is none (the run too short for the fit window, an equivalent system that grades nothing)."""
     from harness.assess.grading import equivalent_system_grade
     from harness.flight_points import FlightPoint
     from harness.scenarios import scenario_by_name
 
     scenario = scenario_by_name(case.scenario)
-    start, end = scenario.metric_window_s(case.duration_s)
+    start, _ = scenario.metric_window_s(case.duration_s)
     d = result.data
-    inside = (d["time_s"] >= start) & (d["time_s"] <= end)
+    inside = d["time_s"] >= start
     grade = equivalent_system_grade(d["time_s"][inside].to_numpy(), d["q_rad_s"][inside].to_numpy(),
                                     scenario.amplitude_rad(), FlightPoint(case.mach, case.altitude_ft, case.point),
                                     case.point)
-    return grade.get("short_period_level")
+    return grade.get("short_period_level"), grade.get("loes_note", "too short a response to fit")
 
 
 class Progress:
