@@ -1,6 +1,6 @@
 """The b747-harness command line: one module per command group, each with its parsers beside its handlers
 (run: points, run, linear; analyse: trim, plot, margins; tune; assess; clear; sweep; jsbsim: crosscheck, script; info:
-controllers, classical, zero-dynamics).
+controllers, classical, zero-dynamics; specs).
 
 Every bad input ends in one sentence on stderr and exit status 2, never a traceback; SIGTERM and Ctrl-C
 end a command with status 130.
@@ -26,7 +26,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from harness.cli import analyse, assess, clear, info, jsbsim, run, sweep, tune
+    from harness.cli import analyse, assess, clear, info, jsbsim, run, specs, sweep, tune
 
     from importlib.metadata import PackageNotFoundError, version
 
@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="b747-harness", description="Evaluation harness for nonlinear flight control of the B747.")
     parser.add_argument("--version", action="version", version=f"b747-harness {installed}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for group in (run, analyse, tune, assess, clear, sweep, jsbsim, info):
+    for group in (run, analyse, tune, assess, clear, sweep, jsbsim, info, specs):
         group.add_parsers(sub)
     return parser
 

@@ -6,7 +6,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from harness.cli.common import add_point_options, add_time_limit_option, check_backend_name, resolve_point
+from harness.cli.common import (
+    add_params_options, add_point_options, add_specs_option, add_time_limit_option, check_backend_name, resolve_point,
+)
 from harness.errors import HarnessError
 from harness.outputs import check_out_folder
 from harness.outputs import json_safe
@@ -97,10 +99,11 @@ def cmd_margins(args) -> int:
         CHANNELS, DELAY_LIMIT_S, SEARCH_RANGE_DB, linear_margins, loop_figures, margin_text, nonlinear_margins,
     )
     from harness.backend import make_backend
-    from harness.cli.common import parse_assignments
+    from harness.cli.common import controller_params, sheets_of
 
     point = resolve_point(args)
-    params = parse_assignments(args.param, "--param")
+    sheets = sheets_of(args)
+    params = controller_params(args)
     controller = make_controller(args.controller, params)
     channel = args.channel or {scenario: name for name, (scenario, _, _) in CHANNELS.items()}.get(
         getattr(controller, "scenario", "q-step"), "elevator")
@@ -134,7 +137,8 @@ def cmd_margins(args) -> int:
         figures = outcome.value
     progress.finish("margin search done")
     report = {"point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
-              "controller": controller.name, "channel": channel, "backend": args.backend, **figures}
+              "controller": controller.name, "channel": channel, "backend": args.backend, **figures,
+              "verdicts": _margin_verdicts(figures, controller.name, point, sheets)}
     if hasattr(controller, "loop_transfer"):
         try:
             loop = controller.loop_transfer(point, channel)
@@ -161,7 +165,23 @@ def cmd_margins(args) -> int:
             f"crossover {_number(entry['crossover_rad_s'], 'rad/s')}")
     if "linear_error" in report:
         say(f"  linear     none: {report['linear_error']}")
+    for v in report["verdicts"]:
+        say(f"  {v['sheet']} sheet {v['spec']:<18} {v['verdict']:<5} {v['margin']:+.2f}  {v['reason'] or ''}")
     return 0
+
+
+def _margin_verdicts(figures: dict, name: str, point, sheets: dict) -> list[dict]:
+    """The nonlinear margins graded on the sheets' margin specs (harness.assess.grading.margins_verdicts)."""
+    import pandas as pd
+
+    from harness.assess.grading import margins_verdicts
+
+    row = pd.DataFrame([{"controller": name, "point": point.label, "note": "",
+                         "gain_margin_lower_db": figures["gain_margin_db"]["lower"],
+                         "gain_margin_upper_db": figures["gain_margin_db"]["upper"],
+                         "delay_margin_s": figures["delay_margin_s"]}])
+    verdicts = margins_verdicts(row, sheets)
+    return verdicts[["sheet", "spec", "verdict", "margin", "reason", "value"]].to_dict("records")
 
 
 def _db(value) -> str:
@@ -189,7 +209,8 @@ def add_parsers(sub) -> None:
 
     margins = sub.add_parser("margins", help="a controller's stability margins, the loop broken at an actuator")
     margins.add_argument("--controller", required=True, help="a built-in or installed name, module:Class or file.py:Class")
-    margins.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="controller parameter")
+    add_params_options(margins)
+    add_specs_option(margins)
     add_point_options(margins, "cruise")
     margins.add_argument("--channel", default=None, help="elevator, aileron or rudder (default: the law's own)")
     margins.add_argument("--backend", default="native", help="native (default) or jsbsim, for the nonlinear search")

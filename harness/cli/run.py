@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from harness.cli.common import (
-    add_point_options, check_backend_name, check_seed, make_backend, parse_assignments, resolve_point,
+    add_params_options, add_point_options, add_specs_option, check_backend_name, check_seed, controller_params,
+    make_backend, parse_assignments, resolve_point, sheets_of,
 )
 from harness.outputs import json_safe
 from harness.errors import HarnessError
@@ -45,7 +46,8 @@ def cmd_run(args) -> int:
     from harness.scenarios import scenario_by_name
 
     point = resolve_point(args)
-    controller = make_controller(args.controller, parse_assignments(args.param, "--param"))
+    sheets = sheets_of(args)
+    controller = make_controller(args.controller, controller_params(args))
     scenario_name = args.scenario or getattr(controller, "scenario", "elevator-doublet")  # the law's own command
     scenario = scenario_by_name(scenario_name, parse_assignments(args.scenario_param, "--scenario-param"))
     check_seed(args.seed)
@@ -70,8 +72,9 @@ def cmd_run(args) -> int:
     summary = write_run(result, Path(args.out), f"{point.label}_{scenario.name}_{controller.name}_{backend.name}",
                         plot=not args.no_plot)
     csv_path = summary["csv"]
+    verdicts = run_verdicts(result, scenario, point, sheets)
     if args.json:
-        say(json.dumps(json_safe(summary), indent=2))
+        say(json.dumps(json_safe({**summary, "verdicts": verdicts}), indent=2))
     else:
         say(f"{scenario.name} at {point.label} with controller {controller.name} on {backend.name}: {result.status}"
               + (f" at {result.stop['time_s']} s ({result.stop['reason']})" if result.stop else "")
@@ -81,8 +84,33 @@ def cmd_run(args) -> int:
             say(f"  {key:<24} {'-' if value is None else f'{value:.4g}'}")
         if result.envelope.get("left_at_s") is not None:
             say(f"  left the data envelope at {result.envelope['left_at_s']:.2f} s")
+        _say_verdicts(verdicts, scenario)
         say(f"  wrote {csv_path}" + (f" and {summary['png']}" if "png" in summary else ""))
     return 0
+
+
+def run_verdicts(result, scenario, point, sheets: dict) -> list[dict]:
+    """The case graded on every sheet's specs that apply to its scenario (harness.specs.grade_case): one entry a
+    spec, with its sheet, verdict, design margin and reason; none for a scenario no spec grades."""
+    from harness.specs import Case, grade_case
+
+    if scenario.tracking is None:
+        return []
+    flown = Case.of(result, scenario, point.name)
+    return [{"sheet": sheet.name, "spec": v.spec, "class": sheet.specs[v.spec].spec_class, "verdict": v.verdict,
+             "margin": v.margin, "reason": v.reason} for sheet in sheets.values() for v in grade_case(flown, sheet)]
+
+
+def _say_verdicts(verdicts: list[dict], scenario) -> None:
+    if not verdicts:
+        say(f"  no spec grades the {scenario.name} scenario (the sheets grade q-, p- and r-steps and the q-pulse; "
+            "b747-harness specs lists them)")
+        return
+    for sheet in dict.fromkeys(v["sheet"] for v in verdicts):
+        say(f"  {sheet} sheet:")
+        for v in (v for v in verdicts if v["sheet"] == sheet):
+            margin = "" if v["margin"] is None else f" {v['margin']:+.2f}"
+            say(f"    {v['spec']:<24} {v['verdict']:<10}{margin:>7}  {v['reason']}")
 
 
 def cmd_linear(args) -> int:
@@ -157,7 +185,8 @@ def add_parsers(sub) -> None:
     add_point_options(run, "cruise")
     run.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
     run.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
-    run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="controller parameter (repeatable)")
+    add_params_options(run)
+    add_specs_option(run)
     run.add_argument("--scenario-param", action="append", default=[], metavar="NAME=VALUE",
                      help="scenario parameter, e.g. amplitude_deg_s=2 (repeatable)")
     run.add_argument("--equations", default=None, choices=EQUATION_VARIANTS,

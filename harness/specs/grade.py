@@ -261,7 +261,7 @@ def grade_case(case: Case, sheet: Sheet) -> list[SpecVerdict]:
             verdicts.append(failed(spec, sheet, f"{case.stop.get('reason', 'stopped')} (at {stop_s:.2f} s, inside the "
                                                 f"window to {window[1]:.3g} s)"))
             continue
-        if end_of_run < window[1] - 1e-6:
+        if end_of_run < window[1] - 1e-6 and not validity:  # the validity is graded over what was flown
             verdicts.append(not_graded(spec, f"the run ends at {end_of_run:.3g} s, before this spec's window ends "
                                              f"({window[1]:.3g} s)"))
             continue
