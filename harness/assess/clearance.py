@@ -189,7 +189,7 @@ def evaluate_margins(make_controller, space: Space, xs: np.ndarray, channel: str
                      sheets=None) -> list[dict]:
     """Every case of ``xs`` a nonlinear margin search of its own (all of a round's trials one lockstep batch,
     harness.assess.margins.search_margins), graded on the sheet's margin specs as the assessment grades them
-    (harness.assess.grading.margins_verdicts): one record a case, its ``runs`` the closed-loop runs it cost."""
+    (harness.assess.point_grading.margins_verdicts): one record a case, its ``runs`` the closed-loop runs it cost."""
     from harness.assess.margins import DELAY_LIMIT_S, SEARCH_RANGE_DB, Search, search_margins
     from harness.backend import make_backend
     from harness.flight_points import point_at

@@ -43,9 +43,11 @@ def design_columns(rows: pd.DataFrame) -> dict:
         margin, spec = float(worst["margin"]), worst["spec"]
     hard_failed = ((graded["class"] == "hard") & (graded["margin"].astype(float) < 0)).any()
     grade = ("fail" if margin is None or hard_failed or margin < MIXED_FLOOR else "pass" if margin >= 0 else "mixed")
+    moving = rows[rows["robust"] == "no"] if "robust" in rows else rows.iloc[:0]
     return {"level": max(levels) if levels else None, "design_margin": margin, "limiting_spec": spec,
             "handling_grade": grade, "not_graded": "; ".join(f"{s}: {r}" for s, r in zip(not_graded["spec"],
-                                                                                     not_graded["reason"]))}
+                                                                                     not_graded["reason"])),
+            "not_robust": "; ".join(f"{s} ({m})" for s, m in zip(moving["spec"], moving["moved_by"]))}
 
 
 def _level_text(level) -> str:
@@ -57,7 +59,8 @@ def cell_text(row) -> str:
     margin = row["design_margin"]
     if margin is None or pd.isna(margin):
         return "nothing graded"
-    return f"{_level_text(row['level'])}, margin {margin:+.2f} ({row['limiting_spec']})"
+    moves = " · moves" if isinstance(row.get("not_robust"), str) and row["not_robust"] else ""
+    return f"{_level_text(row['level'])}, margin {margin:+.2f} ({row['limiting_spec']}){moves}"
 
 
 def design_lines(card: pd.DataFrame) -> dict[str, str]:
@@ -116,10 +119,13 @@ def design_html(card: pd.DataFrame, verdicts: pd.DataFrame, points, css_class: s
                 cells.append("<td>-</td>")
                 continue
             specs = cell_verdicts(verdicts, {**row, "label": row["label"]})
+            moved = specs["moved_by"] if "moved_by" in specs else [""] * len(specs)
             items = "".join(f"<li>{html.escape(s)}: {html.escape(v)}"
                             f"{'' if pd.isna(m) else html.escape(f' ({m:+.2f})')}"
-                            f"{'' if not r or pd.isna(r) else html.escape(f' - {r}')}</li>"
-                            for s, v, m, r in zip(specs["spec"], specs["verdict"], specs["margin"], specs["reason"]))
+                            f"{'' if not r or pd.isna(r) else html.escape(f' - {r}')}"
+                            f"{html.escape(f' [moves: {b}]') if isinstance(b, str) and b else ''}</li>"
+                            for s, v, m, r, b in zip(specs["spec"], specs["verdict"], specs["margin"], specs["reason"],
+                                                     moved))
             cells.append(f"<td style='background:{_COLOURS[row['handling_grade']]}'><b>{html.escape(cell_text(row))}"
                          f"</b><details class='why'><summary>every spec</summary><ul>{items}</ul></details></td>")
         body.append(f"<tr><th style='text-align:left'>{html.escape(name)}</th>{''.join(cells)}"

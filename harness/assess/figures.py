@@ -189,7 +189,7 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from harness.assess.grading import n_alpha_at
+    from harness.specs.grade import n_alpha_at
     from harness.flight_points import parse_point
 
     n_alpha = n_alpha_at(parse_point(points[0]))
@@ -231,7 +231,7 @@ def lateral_windows_chart(bare: pd.DataFrame, path: Path, laws: pd.DataFrame | N
     """The lateral-directional modes on MIL-F-8785C's Class III windows: Dutch-roll damping against
     frequency on the Level regions of Table VI (one panel per category present, the regions evaluated from
     criteria.dutch_roll_level), and roll-mode time constants against Table VII's 1.4, 3 and 10 s. Black
-    dots and bars: the bare aircraft at the points (``grading.open_loop_levels``); coloured markers: the
+    dots and bars: the bare aircraft at the points (``point_grading.open_loop_levels``); coloured markers: the
     lateral laws' equivalent modes (``laws``, graded rows with ``dutch_roll_zeta`` or
     ``roll_time_constant_s``: fits to their r- and p-steps)."""
     import matplotlib

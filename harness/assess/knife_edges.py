@@ -47,7 +47,7 @@ def _level_edge(where: dict, level, zeta: float, omega_rad_s: float, cap: float,
 
 def knife_edges(graded: pd.DataFrame, bare: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per graded value within its margin of its limit: campaign, series, point, criterion, value,
-    limit; with ``bare`` (grading.open_loop_levels) the bare aircraft's short-period levels too."""
+    limit; with ``bare`` (point_grading.open_loop_levels) the bare aircraft's short-period levels too."""
     rows = []
     for r in ([] if bare is None else bare.to_dict("records")):
         rows += _level_edge({"campaign": "bare aircraft", "series": "", "point": r["point"]}, r["short_period_level"],

@@ -20,6 +20,7 @@ from harness.assess.claims import equation_variants
 from harness.assess.knife_edges import knife_edges
 from harness.assess.campaigns import CAMPAIGNS, CampaignRuns, window_length_s
 from harness.assess.figures import campaign_figure, cstar_figure, handling_qualities_chart, lateral_windows_chart
+from harness.assess.point_grading import open_loop_levels
 from harness.assess.design_card import LEAD_TEXT, SHEETS_TEXT, lead_html, lead_markdown, sheet_table
 from harness.assess.scorecard import is_variant, scorecard, scorecard_html, scorecard_table
 from harness.parallel import cores, map_forked, shares
@@ -30,7 +31,6 @@ from harness.assess.report_page import (  # noqa: F401  the tables, importable f
 from harness.assess.grading import (
     DISAGREEMENT_CAUSES,
     levels_map,
-    open_loop_levels,
     peak_rule_verdicts,
     summary_table,
     table_5_1_changes,
@@ -248,6 +248,17 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
         _margins_section(md, body, margins)
     _section(md, body, "How the verdicts are defined", definitions_text(plant), windows)
     _section(md, body, "The specification sheets", [SHEETS_TEXT], sheet_table(sheets))
+    if verdicts is not None and "robust" in verdicts and verdicts["robust"].notna().any():
+        from harness.assess.robustness import counts
+
+        moving = verdicts[verdicts["robust"] == "no"]
+        _section(md, body, "How robust each verdict is",
+                 [ROBUSTNESS_TEXT, f"{len(moving)} of {int(verdicts['robust'].notna().sum())} verdicts move."],
+                 counts(verdicts[verdicts["robust"].notna()]))
+        if len(moving):
+            table = moving[["controller", "series", "point", "sheet", "spec", "verdict", "moved_by"]]
+            md += [markdown_table(table), ""]
+            body += [html_table(table)]
     _section(md, body, "Verdicts that depend on the window",
              ["Step runs whose Table 7.2 or steady-state-error verdict over the campaign's window differs from the "
               "one over the whole 29 s after the step, or whose civil verdict over the campaign's window "
@@ -300,6 +311,13 @@ def write_report(out: Path, backend_name: str, names, graded: pd.DataFrame, runs
     files["index"] = out / "index.html"
     files["index"].write_text(_page(body))
     return files
+
+
+ROBUSTNESS_TEXT = ("assess --robustness: every verdict of a flown case re-graded with each constant of the sheets at either "
+                   "end of its plausible range (b747-harness specs lists them), flown again at half the step, and "
+                   "flown on the other backend; a verdict that moves under any of them, to another level, pass or "
+                   "fail, or to not graded, is not robust (verdicts.csv: robust, moved_by), and its scorecard cell "
+                   "says 'moves'. The turbulent campaign's gusts change with the step and the backend.")
 
 
 def claims_shown(claims: pd.DataFrame) -> pd.DataFrame:

@@ -170,7 +170,7 @@ def margin_shortfalls(make_controller, designs, names, fixed, combos, scenario, 
     import pandas as pd
 
     from harness.assess.clearance import CHANNEL_OF
-    from harness.assess.grading import margins_verdicts
+    from harness.assess.point_grading import margins_verdicts
     from harness.assess.margins import Search, search_margins
     from harness.backend import make_backend
 

@@ -171,10 +171,10 @@ def cmd_margins(args) -> int:
 
 
 def _margin_verdicts(figures: dict, name: str, point, sheets: dict) -> list[dict]:
-    """The nonlinear margins graded on the sheets' margin specs (harness.assess.grading.margins_verdicts)."""
+    """The nonlinear margins graded on the sheets' margin specs (harness.assess.point_grading.margins_verdicts)."""
     import pandas as pd
 
-    from harness.assess.grading import margins_verdicts
+    from harness.assess.point_grading import margins_verdicts
 
     row = pd.DataFrame([{"controller": name, "point": point.label, "note": "",
                          "gain_margin_lower_db": figures["gain_margin_db"]["lower"],

@@ -38,6 +38,12 @@ def cmd_assess(args) -> int:
     native = backend_factory("native", dt_s=args.dt_s, equations=args.equations, substeps=args.substeps)
     jsbsim = backend_factory("jsbsim", dt_s=args.dt_s)
 
+    robustness = None
+    if args.robustness:  # half the step (the controller's and the plant's) and the other backend
+        other = "jsbsim" if args.backend == "native" else "native"
+        half = (backend_factory("native", dt_s=args.dt_s / 2, equations=args.equations, substeps=args.substeps)
+                if args.backend == "native" else backend_factory("jsbsim", dt_s=args.dt_s / 2))
+        robustness = {f"dt {args.dt_s / 2:g} s": half, other: native if other == "native" else jsbsim}
     show_progress = None if args.quiet else progress_bar()
     # every thesis law's with the full assessment, an outside controller's with its own; none for chosen
     # campaigns; on the native plant on either backend (their ~3,000 trial runs would take JSBSim minutes)
@@ -52,10 +58,11 @@ def cmd_assess(args) -> int:
         try:
             if args.backend == "native":
                 report = assess(names, native, "native", stage, args.seed, show_progress, margins_backend=margins,
-                                margins_of=margins_of, sheets=sheets, params=margin_params)
+                                margins_of=margins_of, sheets=sheets, params=margin_params, robustness=robustness)
             else:
                 report = assess(names, jsbsim, "jsbsim", stage, args.seed, show_progress, native_backend=native,
-                                margins_backend=margins, margins_of=margins_of, sheets=sheets, params=margin_params)
+                                margins_backend=margins, margins_of=margins_of, sheets=sheets, params=margin_params,
+                                robustness=robustness)
         finally:
             OUTSIDE_LOG.clear()
     say(markdown_table(report["summary"]))
@@ -98,6 +105,10 @@ def add_parsers(sub) -> None:
                              "assessment (about 8 s), an outside controller's with --controller (about 10 s); "
                              "none with --campaign")
     assess.add_argument("--quiet", action="store_true", help="no progress bar")
+    assess.add_argument("--robustness", action="store_true",
+                        help="re-grade every verdict over each sheet constant's range, at half the step and on the "
+                             "other backend, and mark those that move (verdicts.csv robust, moved_by); about a minute "
+                             "more")
     add_specs_option(assess)
     add_params_options(assess)
     assess.set_defaults(func=cmd_assess)

@@ -132,10 +132,10 @@ BOUND_FRACTION = 0.01  # a gain within this fraction of its range from a bound h
 
 def _hard_specs(args, params: dict, points, scenario, sheet, builtin: bool) -> list[dict]:
     """The sheet's hard specs (the stability margins, a margin search a point) of the best design, graded as the
-    assessment grades them (harness.assess.grading.margins_verdicts), at each tuning point; none for a step whose
+    assessment grades them (harness.assess.point_grading.margins_verdicts), at each tuning point; none for a step whose
     loop the margins do not break, or an outside controller (its margins: b747-harness margins)."""
     from harness.assess.clearance import CHANNEL_OF
-    from harness.assess.grading import margins_verdicts
+    from harness.assess.point_grading import margins_verdicts
     from harness.assess.margins import Search, search_margins
     from harness.backend import make_backend
 

@@ -159,56 +159,68 @@ def n_alpha_at(point) -> float:
 
 def _loes(case: Case, sheet: Sheet) -> dict:
     """The equivalent systems of the case's step over the fit window: the held-zero and free short-period fits of a
-    q-step, the roll mode of a p-step, the Dutch roll of an r-step; with ``invalid`` why none grades."""
+    q-step, the roll mode of a p-step, the Dutch roll of an r-step; with ``invalid`` why none grades (by the sheet's
+    loes_max_rms and loes_zero_proximity: the fits themselves are made once a window, ``_fitted``)."""
     from harness.assess import equivalent_systems as es
 
     window = (_step_start(case), _step_start(case) + sheet.constant("loes_fit_window_s"))
     max_rms, proximity = sheet.constant("loes_max_rms"), sheet.constant("loes_zero_proximity")
-    key = ("loes", window, max_rms, proximity)
-    if key in case.cache:
-        return case.cache[key]
-    response = _normalised(case, window)
-    answer: dict = {"invalid": "no response to fit (the run stopped before the fit window, or is not finite)"}
-    if response is not None and len(response[0]) >= 100:
-        t, y = response
-        answer = _fit(case, t, y, window[1] - window[0], max_rms, proximity, es)
-    case.cache[key] = answer
-    return answer
-
-
-def _fit(case: Case, t, y, fit_window_s: float, max_rms: float, proximity: float, es) -> dict:
+    held = _fitted(case, window, "held")
+    if held is None:
+        return {"invalid": "no response to fit (the run stopped before the fit window, or is not finite)"}
     name = case.scenario.name
     if name == "p-step":
-        time_constant, rms = es.fit_roll_mode(t, y, fit_window_s)
+        time_constant, rms = held
         return {"roll_time_constant_s": time_constant, "roll_fit_rms": rms,
                 "invalid": es.mismatch_reason("roll mode", rms, max_rms)}
     if name == "r-step":
-        fit = es.fit_equivalent_system(t, y, fit_window_s, max_rms=max_rms)
-        return {"dutch_roll_zeta": fit.zeta, "dutch_roll_omega_rad_s": fit.omega_rad_s,
-                "dutch_roll_zeta_omega_rad_s": fit.zeta * fit.omega_rad_s, "dutch_roll_fit_rms": fit.rms_error,
-                "invalid": es.equivalent_system_validity(fit, max_rms)}
-    from harness.plant.aircraft_data import default_schedule
-
-    derivatives = default_schedule().lookup_named(case.point.mach, case.point.altitude_ft)
-    zero = -derivatives["Zw"] / (1.0 - derivatives["Zwdot"])
-    held = es.fit_equivalent_system(t, y, fit_window_s, inverse_t_theta2_1_s=zero, max_rms=max_rms)
+        return {"dutch_roll_zeta": held.zeta, "dutch_roll_omega_rad_s": held.omega_rad_s,
+                "dutch_roll_zeta_omega_rad_s": held.zeta * held.omega_rad_s, "dutch_roll_fit_rms": held.rms_error,
+                "invalid": es.equivalent_system_validity(held, max_rms)}
     n_alpha = n_alpha_at(case.point)
     invalid = es.equivalent_system_validity(held, max_rms)
     near = es.pole_near_zero(held, proximity)
     if not invalid and near is not None:
         invalid = (f"first-order-like: a pole at {near:.3g} rad/s within {proximity:.0%} of the held zero "
-                   f"1/T_theta2 = {zero:.3g} rad/s, so LOES grades nothing; {BANDWIDTH_TAKES_OVER}")
-    free, free_invalid = None, "not fitted: the held fit grades nothing"
-    if not invalid:  # the zero freed, from the held fit's answer
-        free = es.fit_equivalent_system(t, y, fit_window_s, max_rms=max_rms, start=held)
-        free_invalid = es.equivalent_system_validity(free, max_rms) or (
-            "first-order-like" if es.pole_near_zero(free, proximity) is not None else "")
+                   f"1/T_theta2 = {1.0 / held.t_theta2_s:.3g} rad/s, so LOES grades nothing; {BANDWIDTH_TAKES_OVER}")
+    free = None if invalid else _fitted(case, window, "free")  # the zero freed, where the held fit grades
+    if free is not None and (es.equivalent_system_validity(free, max_rms) or es.pole_near_zero(free, proximity)):
+        free = None
     return {"loes_zeta": held.zeta, "loes_omega_rad_s": held.omega_rad_s, "loes_delay_s": held.delay_s,
             "loes_t_theta2_s": held.t_theta2_s, "loes_cap_1_s2": held.cap(n_alpha), "loes_rms": held.rms_error,
-            "n_alpha_g_rad": n_alpha, "invalid": invalid, "free": None if free_invalid else {
+            "n_alpha_g_rad": n_alpha, "invalid": invalid, "free": None if free is None else {
                 "loes_zeta": free.zeta, "loes_omega_rad_s": free.omega_rad_s, "loes_delay_s": free.delay_s,
                 "loes_cap_1_s2": free.cap(n_alpha), "n_alpha_g_rad": n_alpha, "loes_t_theta2_s": free.t_theta2_s,
                 "loes_rms": free.rms_error}}
+
+
+def _fitted(case: Case, window, which: str):
+    """One fit of the case's step over ``window``, made once: "held" (the q-step's LOES with 1/T_theta2 held at the
+    airframe's -Zw / (1 - Zwdot), the p-step's roll mode, the r-step's Dutch roll) or "free" (the q-step's with
+    every parameter free, from the held fit's answer); None without a response to fit."""
+    from harness.assess import equivalent_systems as es
+
+    key = ("fit", which, window)
+    if key in case.cache:
+        return case.cache[key]
+    response = _normalised(case, window)
+    fit = None
+    if response is not None and len(response[0]) >= 100:
+        t, y = response
+        length = window[1] - window[0]
+        if case.scenario.name == "p-step":
+            fit = es.fit_roll_mode(t, y, length)
+        elif case.scenario.name == "r-step":
+            fit = es.fit_equivalent_system(t, y, length)
+        elif which == "held":
+            from harness.plant.aircraft_data import default_schedule
+
+            derivatives = default_schedule().lookup_named(case.point.mach, case.point.altitude_ft)
+            fit = es.fit_equivalent_system(t, y, length, inverse_t_theta2_1_s=-derivatives["Zw"] / (1.0 - derivatives["Zwdot"]))
+        else:
+            fit = es.fit_equivalent_system(t, y, length, start=_fitted(case, window, "held"))
+    case.cache[key] = fit
+    return fit
 
 
 # why a figure is missing, in words, where its name does not say it
