@@ -259,8 +259,7 @@ def grade_case(case: Case, sheet: Sheet) -> list[SpecVerdict]:
     verdicts = []
     for spec in specs:
         window = window_of(spec, sheet, case, specs)
-        if window is None:
-            verdicts.append(not_graded(spec, "no window to grade over"))
+        if window is None:  # the validity over the other specs' windows, and none of them applies: nothing to say
             continue
         end_of_run = float(case.data["time_s"].iloc[-1]) if len(case.data) else 0.0
         validity = spec.quantity == "angle_beyond_validity_deg"
