@@ -58,7 +58,8 @@ def test_metric_tables_hold_numbers(report):
 def test_thesis_vs_ours(report):
     claims = pd.read_csv(report / "thesis_vs_ours.csv", keep_default_na=False)
     assert list(claims.columns) == ["claim", "thesis_section", "thesis_value", "ours_value", "unit", "difference",
-                                    "reason", "tolerance_rule", "matches"]
+                                    "reason", "tolerance_rule", "matches", "window"]
+    assert (claims["window"] != "").all()
     assert (claims["matches"] == claims["reason"].map(lambda r: "no" if r else "yes")).all()
     assert (claims["tolerance_rule"] != "").all()
     assert len(claims) >= 20
@@ -172,7 +173,7 @@ def test_the_full_assessment_keeps_its_definitions(tmp_path):
     long = metrics[metrics["long_t72_pass"].notna()]
     assert not (long["long_t72_pass"].astype(bool) & ~long["long_settled"].astype(bool)).any()
     claims = pd.read_csv(tmp_path / "thesis_vs_ours.csv", keep_default_na=False)
-    assert len(claims) >= 85 and (claims["tolerance_rule"] != "").all()
+    assert len(claims) >= 115 and (claims["tolerance_rule"] != "").all() and (claims["window"] != "").all()
     sections = set(claims["thesis_section"])
     for section in ("9.6.1", "9.6.2, Fig. 9.14", "9.4, Fig. 9.5", "8.2.2, Fig. 8.1", "8.2.2, Fig. 8.4",
                     "8.2.5, Fig. 8.18", "9.5, Fig. C.1", "7.7, Fig. 7.14", "7.7, Fig. 7.15", "7.3, Fig. 7.3"):
@@ -340,3 +341,39 @@ def test_no_csv_or_table_holds_a_float_artefact(report):
         found = artefact.search(path.read_text())
         assert found is None, f"{path.name}: {found.group(0) if found else ''}"
     assert not re.search(r"\| -?\d\.\d+e\+0[0-4] \|", (report / "report.md").read_text())
+
+
+def test_no_handling_verdict_is_decided_by_the_model_s_validity(report):
+    """The handling sheet grades the 10 s after the step: every law at its defaults stays inside the model's validity
+    there at the four points, so no handling verdict is not graded for leaving it, and none fails on it."""
+    verdicts = pd.read_csv(report / "verdicts.csv", keep_default_na=False)
+    handling = verdicts[(verdicts["sheet"] == "handling") & verdicts["point"].isin(["climb", "cruise", "descent",
+                                                                                      "approach"])]
+    assert len(handling) and not handling["reason"].str.contains("left the model's validity").any()
+    validity = handling[handling["spec"] == "model_validity"]
+    assert len(validity) >= 12 and (validity["verdict"] == "pass").all()
+    # on the thesis sheet the held 29 s step does leave it, and those verdicts say so instead of failing
+    thesis = verdicts[(verdicts["sheet"] == "thesis") & verdicts["reason"].str.contains("left the model's validity")]
+    assert len(thesis) and (thesis["verdict"] == "not-graded").all()
+    assert set(verdicts["verdict"]) <= {"L1", "L2", "L3", "L>3", "pass", "fail", "not-graded"}
+    assert list(verdicts.columns[:10]) == ["controller", "series", "point", "backend", "sheet", "spec", "verdict",
+                                           "margin", "reason", "robust"]
+
+
+@pytest.mark.slow
+def test_robustness_marks_every_verdict_that_half_the_step_or_the_other_backend_moves(tmp_path):
+    """assess --robustness on best-of-each; then the same assessment at half the step and on JSBSim moves no
+    verdict that it did not mark."""
+    common = ["assess", "--campaign", "best-of-each", "--quiet"]
+    assert main([*common, "--robustness", "--out", str(tmp_path / "robust")]) == 0
+    marked = pd.read_csv(tmp_path / "robust" / "verdicts.csv", keep_default_na=False)
+    flown = marked[marked["robust"] != ""]
+    assert len(flown) and set(flown["robust"]) <= {"yes", "no"}
+    assert (flown.loc[flown["robust"] == "no", "moved_by"] != "").all()
+    keys = ["controller", "series", "point", "sheet", "spec"]
+    for name, extra in (("half", ["--dt-s", "0.005"]), ("jsbsim", ["--backend", "jsbsim"])):
+        assert main([*common, *extra, "--out", str(tmp_path / name)]) == 0
+        other = pd.read_csv(tmp_path / name / "verdicts.csv", keep_default_na=False)
+        both = flown.merge(other, on=keys, suffixes=("", "_other"))
+        moved = both[both["verdict"] != both["verdict_other"]]
+        assert (moved["robust"] == "no").all(), moved[keys + ["verdict", "verdict_other"]]

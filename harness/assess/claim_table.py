@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 COLUMNS = ["claim", "thesis_section", "thesis_value", "ours_value", "unit", "difference", "reason", "tolerance_rule",
-           "matches"]
+           "matches", "window"]
 PRINTED_RULE = "printed precision: within half a unit of the last digit printed (+-{tolerance:g})"
 BOUND_RULE = "the thesis's bound"
 # "small steady-state error" (7.6, 8.2.5) read as no more than the thesis's own 9.6.1 figures for the laws it
@@ -39,16 +39,18 @@ class ClaimTable:
     def __init__(self, graded: pd.DataFrame):
         self.rows: list[dict] = []
         self.campaigns = set(graded["campaign"])
+        self.window = "the campaign's window: 10 s after the step, a pulse's 5 s plateau"  # each row's, unless given
 
     def has(self, *campaigns: str) -> bool:
         return all(c in self.campaigns for c in campaigns)
 
     def about(self, claim, section, thesis, ours, unit, tolerance=None, bound=None, reason="", why_missing="",
-              rule=None, whole_run=None):
+              rule=None, whole_run=None, window=None):
         """A claim with a value or a bound ('<' or '>'). A value printed by the thesis is given as its text
         (``thesis="1.5"``) and matched at its printed precision; ``tolerance`` (with ``rule`` saying why) is for
         a value the thesis does not print. ``why_missing`` says why a value (NaN) could not be had, when it is not
-        the want of a steady state; ``whole_run``, ours over the whole run, for a claim read over the 10 s window."""
+        the want of a steady state; ``whole_run``, ours over the whole run, for a claim read over the 10 s window;
+        ``window``: what the claim is read over, when not the table's ``window``."""
         missing = isinstance(ours, float) and np.isnan(ours)
         if isinstance(thesis, str):
             printed, tolerance = thesis, printed_tolerance(thesis)
@@ -79,10 +81,12 @@ class ClaimTable:
                           "unit": unit, "difference": difference,
                           "reason": (why_missing or "no value: the response has no steady state in the window")
                           if missing and reason else reason,
-                          "tolerance_rule": rule or (BOUND_RULE if bound else ""), "matches": "no" if reason else "yes"})
+                          "tolerance_rule": rule or (BOUND_RULE if bound else ""), "matches": "no" if reason else "yes",
+                          "window": (window or self.window) + (" and the whole 30 s run" if whole_run is not None else "")})
 
-    def holds(self, claim, section, ours: bool, reason: str, rule: str = YES_NO_RULE):
+    def holds(self, claim, section, ours: bool, reason: str, rule: str = YES_NO_RULE, window=None):
         """A qualitative claim read as a yes (1) or no (0) from the numbers; ``rule`` says how it is read."""
         self.rows.append({"claim": claim, "thesis_section": section, "thesis_value": 1.0,
                           "ours_value": float(ours), "unit": "1 = yes", "difference": float(ours) - 1.0,
-                          "reason": "" if ours else reason, "tolerance_rule": rule, "matches": "yes" if ours else "no"})
+                          "reason": "" if ours else reason, "tolerance_rule": rule, "matches": "yes" if ours else "no",
+                          "window": window or self.window})

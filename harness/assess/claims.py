@@ -14,9 +14,14 @@ import numpy as np
 import pandas as pd
 
 from harness.assess.campaigns import APPENDIX_C_POINTS, CAMPAIGNS, CHAPTER_8_CRUISE, FOUR_POINTS, STEP_WINDOW_S, CampaignRuns
+from harness.assess.claim_analyses import analysis_claims, equation_variant_claims
 from harness.assess.claim_table import (  # noqa: F401  printed_tolerance importable from here too
     ALMOST_NONE_PCT, ALMOST_NONE_RULE, COLUMNS, SMALL_ERROR_PCT, SMALL_ERROR_RULE, ClaimTable, printed_tolerance,
 )
+from harness.assess import criteria
+from harness.assess.claims_audit import audited_claims
+from harness.results import result_metrics
+from harness.scenarios import scenario_by_name
 
 def _row(graded: pd.DataFrame, campaign: str, series: str, point: str) -> pd.Series | None:
     rows = graded[(graded["campaign"] == campaign) & (graded["series"] == series) & (graded["point"] == point)]
@@ -40,6 +45,15 @@ def _rounded(values: dict) -> dict:
     return {k: float(f"{v:.3g}") for k, v in values.items()}
 
 
+def _first_in_band_s(data: pd.DataFrame, band: float = 0.05, start_s: float = 1.0) -> float:
+    """Seconds after the step at which q first comes within ``band`` of its command (inf if never)."""
+    t = data["time_s"].to_numpy()
+    after = t >= start_s
+    error = np.abs(data["q_rad_s"].to_numpy()[after] / np.deg2rad(1.0) - 1.0)
+    inside = np.nonzero(error <= band)[0]
+    return float(t[after][inside[0]] - start_s) if len(inside) else float("inf")
+
+
 def departure_time_s(data: pd.DataFrame, signal: str, command: str, start_s: float, band: float = 0.1) -> float:
     """Seconds after the step at which the response leaves +-band of the command for good (NaN if it
     never does, or never gets inside): "diverges after about N seconds"."""
@@ -58,7 +72,8 @@ def thesis_claims(graded: pd.DataFrame, runs: CampaignRuns) -> pd.DataFrame:
     _chapter_7(table, graded, runs)
     _chapter_8(table, graded, runs)
     _chapter_9(table, graded, runs)
-    table.rows += _analysis_claims()
+    audited_claims(table, graded, runs)
+    table.rows += analysis_claims()
     return pd.DataFrame(table.rows, columns=COLUMNS)
 
 
@@ -94,19 +109,30 @@ def _chapter_7(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
         row = _row(graded, "ndi-desired-dynamics", "PI", "cruise")
         table.holds("PI NDI at cruise satisfies every Table 7.2 limit", "7.5, Fig. 7.7", bool(row["t72_pass"]),
                     f"Table 7.2 not met: {row['t72_reason']}")
-        for kind in ("RQ", "P", "Tracking"):
-            row = _row(graded, "ndi-desired-dynamics", kind.upper(), "cruise")
-            table.holds(f"{kind} NDI at cruise meets the military (Table 7.2) requirements"
-                        + (" very well" if kind == "RQ" else " but for the last seconds"), "7.5, Fig. 7.7",
-                        bool(row["t72_pass"]), f"Table 7.2 not met: {row['t72_reason']}")
+        row = _row(graded, "ndi-desired-dynamics", "RQ", "cruise")
+        table.holds("RQ NDI at cruise meets the military (Table 7.2) requirements very well", "7.5, Fig. 7.7",
+                    bool(row["t72_pass"]), f"Table 7.2 not met: {row['t72_reason']}")
+        for kind in ("P", "Tracking"):  # "apart from last few seconds when the responses diverge" (lines 2693-2694)
+            result = _result(runs, "ndi-desired-dynamics", kind.upper(), "cruise")
+            early = criteria.table_7_2(result_metrics(result.data, scenario_by_name("q-step"), 30.0, (1.0, 6.0)))
+            late = _row(graded, "ndi-desired-dynamics", kind.upper(), "cruise")
+            table.holds(f"{kind} NDI at cruise meets the military (Table 7.2) requirements but for the last seconds",
+                        "7.5, Fig. 7.7 (lines 2693-2694)", early.passed and not bool(late["settled"]),
+                        f"over the first 5 s: {early.reason or 'met'}; over 10 s a steady state: "
+                        f"{bool(late['settled'])}", window="the first 5 s after the step (before 'the last few "
+                        "seconds'), and the 10 s figure for the divergence",
+                        rule="Table 7.2 met over the first half of the 10 s figure, and no steady state over all of it")
     if table.has("ndi-design-points"):
         errors = {p: abs(_metric(graded, "ndi-design-points", "PI designed at cruise", p, "steady_state_error_pct"))
                   if _metric(graded, "ndi-design-points", "PI designed at cruise", p, "final_value_ratio") > 0
                   else float("nan") for p in FOUR_POINTS}
-        table.holds("PI NDI designed at cruise converges at all four points with a small steady-state error",
-                    "7.6, Fig. 7.10 (lines 2734-2736)", all(e <= SMALL_ERROR_PCT for e in errors.values()),
-                    f"|steady-state errors| (%) {_rounded(errors)}; nan: no steady state in the window",
-                    rule=SMALL_ERROR_RULE)
+        whole = {p: abs(_metric(graded, "ndi-design-points", "PI designed at cruise", p, "long_steady_state_error_pct"))
+                 for p in FOUR_POINTS}
+        table.about("PI NDI designed at cruise converges at all four points with a small steady-state error (the "
+                    "worst point's)", "7.6, Fig. 7.10 (lines 2734-2736)", SMALL_ERROR_PCT,
+                    max(errors.values(), key=lambda e: np.nan_to_num(e, nan=np.inf)), "%", bound="<",
+                    rule=SMALL_ERROR_RULE, reason=f"|steady-state errors| (%) {_rounded(errors)}; nan: no steady state",
+                    whole_run=max(whole.values()))
         others = [k for k in ("P", "RQ", "TRACKING")
                   if all(_metric(graded, "ndi-design-points", f"{k} designed at {d}", p, "final_value_ratio") > 0
                          for d in FOUR_POINTS for p in FOUR_POINTS)]
@@ -154,8 +180,9 @@ def _chapter_8(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
         hold = (data["time_s"] > 4.0) & (data["time_s"] < 6.0)
         chatter = float(np.ptp(data["q_rad_s"][hold]) / np.deg2rad(1.0) * 100.0)
         table.about("SMC with the sign function, k = 0.01, at chapter 8's cruise: chattering below 5 % of the command",
-                    "8.2.2", 5.0, chatter, "%", bound="<", reason="peak-to-peak q in the last 2 s of the pulse above 5 %",
-                    rule="the thesis's 5 %, read as q's peak to peak over the last 2 s of the pulse")
+                    "8.2.2", 5.0, chatter / 2.0, "%", bound="<", reason="q's chatter (half its peak to peak) in the "
+                    "last 2 s of the pulse above 5 %", window="the last 2 s of the 5 s pulse",
+                    rule="the thesis's 5 %, read as half q's peak to peak, as every verdict reads a chatter")
         chatters = []
         for k in ("0.45", "0.07", "0.01"):
             d = _result(runs, "smc-gain-cruise", f"k = {k}", cruise).data
@@ -174,12 +201,13 @@ def _chapter_8(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
                     "pulse)", "8.2.2, Fig. 8.9", 5.0, worst, "%", bound="<", reason="a point ends the pulse off the "
                     "command by more than 5 %", rule="'converges' read as within 5 % at the end of the pulse")
         for point in FOUR_POINTS:
-            settle = {k: _metric(graded, "smc-gain-points", f"k = {k}", point, "settling_time_5pct_s")
-                      for k in ("0.01", "0.03")}
+            reach = {k: _first_in_band_s(_result(runs, "smc-gain-points", f"k = {k}", point).data)
+                     for k in ("0.01", "0.03")}
             table.holds(f"SMC (sign) at {point}: k = 0.03 settles sooner than k = 0.01", "8.2.2, Figs 8.8-8.9 "
-                        "(line 3445)", np.nan_to_num(settle["0.03"], nan=np.inf) < np.nan_to_num(settle["0.01"], nan=np.inf),
-                        f"5 % settling over the pulse (s) {_rounded(settle)}",
-                        rule="5 % settling over the pulse; never settling counts as the longest")
+                        "(line 3445)", reach["0.03"] < reach["0.01"], f"first inside 5 % of the command (s after the "
+                        f"step) {_rounded(reach)}", window="the 5 s pulse",
+                        rule="settling read as first reaching 5 % of the command: a chatter wider than the band leaves "
+                             "the 5 % settling time to chance; never reaching counts as the longest")
     if table.has("smc-smoothing"):
         for metric, value, unit, label in (("rise_time_s", "2", "s", "rise time"),
                                            ("settling_time_5pct_s", "2", "s", "settling time"),
@@ -232,6 +260,7 @@ def _chapter_8(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
 
 def _chapter_9(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> None:
     if table.has("adaptive-mach"):
+        table.window = "the whole 30 s run (Fig. 9.5: 'for 30 seconds')"
         point = "0.75/40000"
         data = _result(runs, "adaptive-mach", "gain 1", point).data
         table.about("adaptive NDI, update gain 1: q diverges after about 8 s", "9.4, Fig. 9.5", "8",
@@ -249,6 +278,7 @@ def _chapter_9(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
             halves.append(float(d["time_s"].iloc[below[0]]) if len(below) else np.inf)
         table.holds("adaptive NDI: the Mach estimate converges faster as the update gain rises", "9.4, Fig. 9.4",
                     all(a >= b for a, b in zip(halves, halves[1:])), f"times to halve the error {halves}")
+        table.window = ClaimTable(graded).window
     if table.has("do-disturbance"):
         for point in FOUR_POINTS:
             data = _result(runs, "do-disturbance", "DO-SMC", point).data
@@ -274,8 +304,11 @@ def _chapter_9(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
         for point in FOUR_POINTS:
             table.about(f"adaptive P-SMC at {point}: rise time about 1 s", "9.5", "1",
                         _metric(graded, "best-of-each", "adaptive P-SMC", point, "rise_time_s"), "s")
-            table.about(f"adaptive P-SMC at {point}: settling time about 1.5 s", "9.5, 9.6.1", "1.5",
-                        _metric(graded, "best-of-each", "adaptive P-SMC", point, "settling_time_5pct_s"), "s")
+            table.about(f"adaptive P-SMC at {point}: settling time about 1.5 s", "9.5, 9.6.1", 1.5,
+                        _metric(graded, "best-of-each", "adaptive P-SMC", point, "settling_time_5pct_s"), "s",
+                        tolerance=0.5, reason="settles outside 1.0-2.0 s",
+                        rule="'about 1 s ... about 1.5 s' in one sentence (line 4424) read alike, to its coarser "
+                             "printed precision: +-0.5 s")
             table.about(f"adaptive P-SMC at {point}: steady-state error within 2 %", "9.5", 2.0,
                         abs(_metric(graded, "best-of-each", "adaptive P-SMC", point, "steady_state_error_pct")), "%",
                         bound="<", reason="the observer leaves a slowly varying disturbance residual",
@@ -331,69 +364,3 @@ def _chapter_9(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
                     "(lines 4545-4547)", bool(row["overshoot_pct"] > 0.0 and row["settled"]),
                     f"overshoot {row['overshoot_pct']:.3g} %, steady state in the window: {bool(row['settled'])}",
                     rule="an overshoot above the demand and a steady state in the window")
-
-
-def _analysis_claims() -> list[dict]:
-    """Claims about the design analyses behind the runs (chapters 3, 8, 9)."""
-    from controllers.classical import classical_figures
-    from controllers.design_model import design_model
-    from controllers.do_smc import observer_modes
-    from harness.flight_points import point_by_name
-    from harness.linear import linearise, longitudinal_modes
-
-    modes = longitudinal_modes(linearise(point_by_name("FC8"))[0])
-    cstar = classical_figures()["cstar"]["steady_state_gain"]
-    a44 = design_model("cruise").a44
-    observer = observer_modes(a44, 5.0, 25.0)
-    entries = [
-        ("FC8 short-period damping", "3.1.2", "0.356", modes["short_period"]["zeta"], "-", ""),
-        ("FC8 short-period frequency", "3.1.2", "0.88", modes["short_period"]["omega_rad_s"], "rad/s", ""),
-        ("FC8 phugoid damping", "3.1.2", "0.0633", modes["phugoid"]["zeta"], "-", ""),
-        ("FC8 phugoid frequency", "3.1.2", "0.0782", modes["phugoid"]["omega_rad_s"], "rad/s",
-         "g(40,000 ft) = 32.05 ft/s^2 here, 32.2 in the thesis"),
-        ("C* closed-loop steady-state gain", "3.1.4", "0.6475", cstar, "-",
-         "the thesis's own (3.17) gives 0.538 at s = 0"),
-        ("a44 at the cruise design point", "9.5", "-0.5", a44, "1/s",
-         "the thesis states -0.5 at M 0.85 / 36,000 ft and uses it ((9.38): zeta 0.55 = (5 + 0.5) / 10); the table's "
-         f"derivatives there give Mq - Mwdot (Zq + U0) / (1 - Zwdot) = {a44:.3g}"),
-        ("observer natural frequency, K1 = 5, K2 = 25", "9.5 (9.38)", "10", observer["omega_rad_s"], "rad/s",
-         "(9.33) gives sqrt(K2) = 5; the printed (9.37) doubles it"),
-        ("observer damping, K1 = 5, K2 = 25", "9.5 (9.38)", "0.55", observer["zeta"], "-",
-         f"(5 - a44) / 10 with our a44 = {a44:.3g} (the row above), the thesis's -0.5"),
-    ]
-    table = ClaimTable(pd.DataFrame({"campaign": []}))
-    for claim, section, printed, ours, unit, reason in entries:
-        table.about(claim, section, printed, ours, unit, reason=reason)
-    return table.rows
-
-
-def equation_variant_claims() -> list[dict]:
-    """The lateral modes of (6.22) as printed against the full equations (the default) at FC1-FC10.
-
-    The thesis printed its equations, not these modes: the 'thesis' value is what its printed (6.22) gives
-    on CR-2144's data, 'ours' what the full equations give, with CR-2144's own printed mode where at hand.
-    """
-    from harness.plant.aircraft_data import read_printed_modes
-    from harness.flight_points import point_by_name
-    from harness.linear import lateral_modes, linearise
-
-    printed = read_printed_modes()
-    rows = []
-    for i in range(1, 11):
-        condition = f"FC{i}"
-        point = point_by_name(condition)
-        modes = {variant: lateral_modes(linearise(point, variant)[1]) for variant in ("thesis", "full")}
-        for label, unit, column, value in (
-                ("Dutch roll damping", "-", "dutch_roll_zeta", lambda m: m["dutch_roll"]["zeta"]),
-                ("spiral 1/T (positive: stable)", "1/s", "spiral_inverse_time_constant_1_s",
-                 lambda m: -m["spiral"]["eigenvalue_1_s"])):
-            source = printed.loc[condition, column] if condition in printed.index else float("nan")
-            cr2144 = f"; CR-2144 prints {source:.4g}" if np.isfinite(source) else ""
-            thesis, ours = value(modes["thesis"]), value(modes["full"])
-            rows.append({"claim": f"{condition} {label}: (6.22) as printed against the full equations",
-                         "thesis_section": "(6.21)-(6.22)", "thesis_value": thesis, "ours_value": ours, "unit": unit,
-                         "difference": ours - thesis,
-                         "reason": "the thesis printed its equations, not these modes: its g psi sin(theta0) side "
-                                   f"force and small-angle kinematics move them{cr2144}",
-                         "tolerance_rule": "none: a comparison of two equations, not a claim", "matches": ""})
-    return rows

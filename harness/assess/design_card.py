@@ -43,7 +43,7 @@ def design_columns(rows: pd.DataFrame) -> dict:
         margin, spec = float(worst["margin"]), worst["spec"]
     hard_failed = ((graded["class"] == "hard") & (graded["margin"].astype(float) < 0)).any()
     grade = ("fail" if margin is None or hard_failed or margin < MIXED_FLOOR else "pass" if margin >= 0 else "mixed")
-    moving = rows[rows["robust"] == "no"] if "robust" in rows else rows.iloc[:0]
+    moving = rows[rows["robust"] == "no"] if "moved_by" in rows else rows.iloc[:0].assign(moved_by="")
     return {"level": max(levels) if levels else None, "design_margin": margin, "limiting_spec": spec,
             "handling_grade": grade, "not_graded": "; ".join(f"{s}: {r}" for s, r in zip(not_graded["spec"],
                                                                                      not_graded["reason"])),

@@ -56,12 +56,13 @@ SCORECARD_TEXT = ("Every series flown on the 1 deg/s q-step at Table 7.3's point
                   "scorecard.csv holds the same, one row per cell (`*_window`: the 10 s verdicts).")
 
 
-CLAIMS_TEXT = ("Every claim the thesis makes about the runs (thesis_vs_ours.csv), each with its tolerance rule "
-               "(`tolerance_rule`): a value the thesis prints matches when ours rounds to it, within half a unit of "
-               "its last printed digit ('about 2 %': 1.5 to 2.5 %; 'about 1.5 s': 1.45 to 1.55 s); a bound is the "
-               "thesis's own; a word without a number ('small', 'almost no') is read as the number the row names, "
-               "with its reason; a yes/no claim is read from the numbers as the row says. A claim read over the "
-               "10 s window of the thesis's figures that does not hold over the whole run says so and counts as "
+CLAIMS_TEXT = ("Every claim the thesis makes about the runs (thesis_vs_ours.csv), each with what it is read over "
+               "(`window`) and its tolerance rule (`tolerance_rule`), one rule per kind: a value the thesis prints "
+               "matches when ours rounds to it, within half a unit of its last printed digit, never tighter than the "
+               "thesis's own numbers reproduce, and 'about X' reads alike within a sentence; a bound is the thesis's "
+               "own; a word without a number ('small', 'almost no', 'similar') is read as the number the row names, "
+               "with its reason; a yes/no claim is read from the numbers as the row says. A claim read over the 10 s "
+               "window of the thesis's figures that does not hold over the whole run says so and counts as "
                "differing.")
 
 
