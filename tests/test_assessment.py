@@ -126,6 +126,7 @@ def test_a_claim_on_a_native_only_signal_says_so_on_jsbsim(tmp_path):
     observer = claims[claims["claim"].str.contains("disturbance estimate")]
     assert len(observer) == 4
     assert (observer["reason"] == "no value: the true disturbance is known on the native plant only").all()
+    assert (observer["matches"] == "not measurable on JSBSim").all()  # neither kept nor differing
     assert (tmp_path / "do-disturbance_disturbance_estimate_rad_s2.png").is_file()
 
 

@@ -25,6 +25,7 @@ SMALL_ERROR_RULE = ("'small' read as |error| <= 5.5 %: the thesis's own 9.6.1 er
 ALMOST_NONE_PCT = 1.0
 ALMOST_NONE_RULE = "'almost no' read as under 1 % of the demand: the civil settling band (7.5)"
 YES_NO_RULE = "yes/no from the numbers"
+NOT_MEASURABLE = "not measurable on JSBSim"  # a claim on a signal only the native plant has (the true disturbance)
 
 
 def printed_tolerance(printed: str) -> float:
@@ -45,12 +46,13 @@ class ClaimTable:
         return all(c in self.campaigns for c in campaigns)
 
     def about(self, claim, section, thesis, ours, unit, tolerance=None, bound=None, reason="", why_missing="",
-              rule=None, whole_run=None, window=None):
+              rule=None, whole_run=None, window=None, native_only=False):
         """A claim with a value or a bound ('<' or '>'). A value printed by the thesis is given as its text
         (``thesis="1.5"``) and matched at its printed precision; ``tolerance`` (with ``rule`` saying why) is for
         a value the thesis does not print. ``why_missing`` says why a value (NaN) could not be had, when it is not
         the want of a steady state; ``whole_run``, ours over the whole run, for a claim read over the 10 s window;
-        ``window``: what the claim is read over, when not the table's ``window``."""
+        ``window``: what the claim is read over, when not the table's ``window``; ``native_only``: a claim on a signal
+        only the native plant has, "not measurable" (neither kept nor differing) where it has no value."""
         missing = isinstance(ours, float) and np.isnan(ours)
         if isinstance(thesis, str):
             printed, tolerance = thesis, printed_tolerance(thesis)
@@ -81,7 +83,8 @@ class ClaimTable:
                           "unit": unit, "difference": difference,
                           "reason": (why_missing or "no value: the response has no steady state in the window")
                           if missing and reason else reason,
-                          "tolerance_rule": rule or (BOUND_RULE if bound else ""), "matches": "no" if reason else "yes",
+                          "tolerance_rule": rule or (BOUND_RULE if bound else ""),
+                          "matches": NOT_MEASURABLE if native_only and missing else ("no" if reason else "yes"),
                           "window": (window or self.window) + (" and the whole 30 s run" if whole_run is not None else "")})
 
     def holds(self, claim, section, ours: bool, reason: str, rule: str = YES_NO_RULE, window=None):

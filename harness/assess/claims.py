@@ -286,7 +286,7 @@ def _chapter_9(table: ClaimTable, graded: pd.DataFrame, runs: CampaignRuns) -> N
             error = data["disturbance_estimate_rad_s2"] - data["disturbance_true_rad_s2"] if known else None
             table.about(f"DO-SMC at {point}: steady error of the disturbance estimate below 0.05", "9.5", 0.05,
                         float(np.nanmax(np.abs(error.iloc[-500:]))) if known else float("nan"), "rad/s^2", bound="<",
-                        reason="estimate error above 0.05",
+                        reason="estimate error above 0.05", native_only=True,
                         why_missing="no value: the true disturbance is known on the native plant only")
     if table.has("do-smc-vs-smc"):
         for point in FOUR_POINTS:

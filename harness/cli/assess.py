@@ -14,6 +14,7 @@ from harness.console import say
 def cmd_assess(args) -> int:
     from harness.assess.campaigns import CAMPAIGNS, backend_factory
     from harness.assess.outside import OUTSIDE_LOG, add_outside_campaign
+    from harness.assess.claim_table import NOT_MEASURABLE
     from harness.assess.pipeline import assess
     from harness.assess.report import markdown_table
     from harness.outputs import staged_folder
@@ -75,8 +76,10 @@ def cmd_assess(args) -> int:
         for reference in args.controller:
             name = series_name(reference, tuple(params.items()))
             say(f"\n{name} (handling sheet): {lines.get(name, 'not scored (it flew no q-step at the four points)')}")
-    say(f"\n{len(claims)} thesis claims compared, {int((claims['reason'] != '').sum())} differ "
-          f"(thesis_vs_ours.csv); report: {out / report['files']['index'].name}")
+    differ, unmeasured = int((claims["matches"] == "no").sum()), int((claims["matches"] == NOT_MEASURABLE).sum())
+    say(f"\n{len(claims)} thesis claims compared, {differ} differ"
+        + (f", {unmeasured} not measurable on this backend" if unmeasured else "")
+        + f" (thesis_vs_ours.csv); report: {out / report['files']['index'].name}")
     return 0
 
 
