@@ -15,12 +15,13 @@ from harness.scenarios import scenario_by_name
 
 @pytest.mark.slow
 def test_the_sign_smc_is_not_cleared_on_its_error_and_its_worst_case_is_a_case(tmp_path, capsys):
-    assert main(["clear", "--controller", "smc-sign", "--budget", "20", "--seed", "1", "--criteria",
+    assert main(["clear", "--controller", "smc-sign", "--budget", "40", "--seed", "1", "--criteria",
                  "steady_state_error_pct,overshoot_ss_pct", "--out", str(tmp_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert set(report) >= {"controller", "scenario", "budget", "evaluations", "seed", "space", "criteria", "files"}
     error = next(c for c in report["criteria"] if c["criterion"] == "steady_state_error_pct")
-    assert error["cleared"] is False and error["worst_margin"] < -2.0
+    # a design margin (harness.specs.judge): -1 is twice the 2 % limit off, -2 the sheet's worst (no steady state)
+    assert error["cleared"] is False and error["worst_margin"] <= -1.0 and report["evaluations"] <= 40
     assert set(error["worst_case"]) == {"mach", "altitude_ft", "scales", "seed"}
     # re-flown alone, through the Python API, the worst case gives its margin to the last digit
     space = Space(tuple(report["space"]["mach"]), tuple(report["space"]["altitude_ft"]))
@@ -67,7 +68,7 @@ def test_a_clearance_on_a_dask_cluster_flies_the_same_cases_to_the_same_margins(
     assert main([*common, "--out", str(tmp_path / "here")]) == 0
     assert main([*common, "--scheduler", "local", "--workers", "2", "--out", str(tmp_path / "dask")]) == 0
     here, dask = (pd.read_csv(tmp_path / name / "history.csv") for name in ("here", "dask"))
-    assert len(here) >= 20 and here.equals(dask) and here["seed"].nunique() > 1
+    assert len(here) >= 15 and here.equals(dask) and here["seed"].nunique() > 1
     worst = json.loads((tmp_path / "here" / "worst_overshoot_ss_pct.json").read_text())
     assert worst["status"] in ("ok", "outside-model")
 
@@ -76,10 +77,11 @@ def test_a_clearance_on_a_dask_cluster_flies_the_same_cases_to_the_same_margins(
 def test_the_gain_margins_are_cleared_against_6_db_and_their_worst_case_reproduces(tmp_path, capsys):
     """do-smc-p's upper gain margin is a few dB (docs/assessment.md: +2.6 dB at cruise), under MIL-F-9490D's 6 dB:
     not cleared; the worst case's margin search, flown again alone, gives the same margin."""
-    assert main(["clear", "--controller", "do-smc-p", "--envelope", "0.5:0.85,20000:36000", "--criteria", "margins",
-                 "--budget", "100", "--seed", "2", "--out", str(tmp_path), "--json"]) == 0
+    assert main(["clear", "--controller", "do-smc-p", "--envelope", "0.5:0.85,20000:36000", "--criteria",
+                 "gain_margin_upper_db", "--budget", "240", "--seed", "2", "--out", str(tmp_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     upper = next(c for c in report["criteria"] if c["criterion"] == "gain_margin_upper_db")
-    assert upper["limit"] == 6.0 and upper["cleared"] is False and -6.0 < upper["worst_margin"] < 0.0
+    # the design margin (upper GM - 6 dB) / 6 dB: between -1 (no margin) and 0 (6 dB)
+    assert upper["limit"] == 6.0 and upper["cleared"] is False and -1.0 < upper["worst_margin"] < 0.0
     assert report["files"]["gain_margin_upper_db"]["reproduced_margin"] == upper["worst_margin"]
-    assert report["evaluations"] > 100  # a margin search is some 40 runs a case: the first generation overruns
+    assert report["evaluations"] <= 240  # a margin search is up to 40 runs a case: the budget holds them

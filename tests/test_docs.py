@@ -79,26 +79,27 @@ def _span(values) -> tuple[float, float]:
 def test_the_readme_s_sentences_state_a_fresh_assessment_s_numbers(fresh):
     graded, margins = fresh["graded"], fresh["margins"]
     for law in ("ndi-pi", "smc-pi"):
-        found = re.search(rf"{law} \+([\d.]+) to \+([\d.]+) dB and ([\d.]+) to ([\d.]+) s", README)
+        found = re.search(rf"{law} \+([\d.]+) to \+([\d.]+) dB and\s+([\d.]+) to\s+([\d.]+) s", README)
         upper = _span([margins.loc[(law, p), "gain_margin_upper_db"] for p in POINTS])
         delay = _span([margins.loc[(law, p), "delay_margin_s"] for p in POINTS])
         assert found and all(_matches(x, v) for x, v in zip(found.groups(), (*upper, *delay))), law
-    found = re.search(r"do-smc-p \+([\d.]+) to \+([\d.]+) dB and ([\d.]+) s or more", README)
+    found = re.search(r"do-smc-p\s+\+([\d.]+) to\s+\+([\d.]+) dB and\s+([\d.]+) s or more", README)
     upper = _span([margins.loc[("do-smc-p", p), "gain_margin_upper_db"] for p in POINTS])
     delays = [margins.loc[("do-smc-p", p), "delay_margin_s"] for p in POINTS]
     assert found and _matches(found[1], upper[0]) and _matches(found[2], upper[1])
     assert _matches(found[3], min(d for d in delays if pd.notna(d)))
-    assert f"+{upper[0]:.2f} to +{upper[1]:.2f} dB, fails MIL-F-9490D's" in README
+    text = " ".join(README.split())  # the sentences as read, across line breaks
+    assert f"+{upper[0]:.2f} to +{upper[1]:.2f} dB, fails MIL-F-9490D's" in text
     rise = _span([graded.loc[("do-smc-p", p), "rise_time_s"] for p in POINTS])
     settle = _span([graded.loc[("do-smc-p", p), "settling_time_5pct_s"] for p in POINTS])
-    assert f"rises in {rise[0]:.2f} to {rise[1]:.2f} s and settles in {settle[0]:.2f} to {settle[1]:.2f} s" in README
-    assert f"overshoots {graded.loc[('do-smc-p', 'approach'), 'overshoot_pct']:.1f} % at approach" in README
-    assert f"equivalent delay is {graded.loc[('do-smc-p', 'approach'), 'loes_delay_s']:.2f} s" in README
+    assert f"rises in {rise[0]:.2f} to {rise[1]:.2f} s and settles in {settle[0]:.2f} to {settle[1]:.2f} s" in text
+    assert f"overshoots {graded.loc[('do-smc-p', 'approach'), 'overshoot_pct']:.1f} % at approach" in text
+    assert f"equivalent delay is {graded.loc[('do-smc-p', 'approach'), 'loes_delay_s']:.2f} s" in text
     drift = _span([abs(graded.loc[(law, p), "long_steady_state_error_pct"]) for law in ("ndi-pi", "smc-pi")
                    for p in POINTS])
-    assert f"({drift[0]:.1f} to {drift[1]:.1f} % by 30 s)" in README
+    assert f"({drift[0]:.1f} to {drift[1]:.1f} % by 30 s)" in text
     lower = {margins.loc[(law, "cruise"), "gain_margin_lower_db"] for law in ("ndi-pi", "smc-pi")}
-    assert len(lower) == 1 and f"a lower gain margin of {lower.pop():.1f} dB at\ncruise" in README
+    assert len(lower) == 1 and f"a lower gain margin of {lower.pop():.1f} dB at cruise" in text
     assessment = (ROOT / "docs" / "assessment.md").read_text()
     for law in ("pitch-rate-feedback", "ndi-pi"):  # docs/assessment.md's margins
         found = re.search(rf"{law} \+([\d.]+) to \+([\d.]+) dB and\s+([\d.]+) to ([\d.]+) s", assessment)
@@ -107,7 +108,7 @@ def test_the_readme_s_sentences_state_a_fresh_assessment_s_numbers(fresh):
         assert found and all(_matches(x, v) for x, v in zip(found.groups(), (*upper, *delay))), law
     within = all(abs(graded.loc[("do-smc-p", p), c]) <= 2.0 for p in POINTS
                  for c in ("steady_state_error_pct", "long_steady_state_error_pct"))
-    assert within == ("holds within 2 % over 10 s and over the whole run" in README)
+    assert within == ("holds within 2 % over 10 s and over the whole run" in text)
 
 
 def test_every_command_is_named_in_the_readme_and_the_cli_reference():

@@ -15,7 +15,7 @@ import html
 
 import pandas as pd
 
-from harness.assess.report_page import markdown_table
+from harness.assess.report_page import law_grid_html, markdown_table
 from harness.flight_points import THESIS_POINTS
 
 MIXED_FLOOR = -1.0  # the Level 2 / Level 3 boundary on the design-margin scale (harness.specs.judge)
@@ -45,8 +45,9 @@ def design_columns(rows: pd.DataFrame) -> dict:
     grade = ("fail" if margin is None or hard_failed or margin < MIXED_FLOOR else "pass" if margin >= 0 else "mixed")
     moving = rows[rows["robust"] == "no"] if "moved_by" in rows else rows.iloc[:0].assign(moved_by="")
     return {"level": max(levels) if levels else None, "design_margin": margin, "limiting_spec": spec,
-            "handling_grade": grade, "not_graded": "; ".join(f"{s}: {r}" for s, r in zip(not_graded["spec"],
-                                                                                     not_graded["reason"])),
+            "handling_grade": grade, "not_graded": " | ".join(f"{s}: {r}" for s, r in zip(not_graded["spec"],
+                                                                                      not_graded["reason"])),
+            "not_graded_specs": ", ".join(not_graded["spec"]),
             "not_robust": "; ".join(f"{s} ({m})" for s, m in zip(moving["spec"], moving["moved_by"]))}
 
 
@@ -80,8 +81,9 @@ def design_lines(card: pd.DataFrame) -> dict[str, str]:
             text += f"; limited by {spec} at {_and(list(group['point']))} (margin {span})"
         skipped = {}
         for _, row in rows.iterrows():
-            for item in filter(None, str(row.get("not_graded") or "").split("; ")):
-                skipped.setdefault(item.split(":")[0], []).append(row["point"])
+            names = row.get("not_graded_specs")
+            for spec in (names.split(", ") if isinstance(names, str) and names else []):
+                skipped.setdefault(spec, []).append(row["point"])
         for spec, points in skipped.items():
             text += f"; {spec} not graded at {_and(list(dict.fromkeys(points)))}"
         lines[name] = text + "."
@@ -102,35 +104,22 @@ def design_table(card: pd.DataFrame, points) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-_COLOURS = {"pass": "#d9f2d9", "mixed": "#fff2cc", "fail": "#f8d7da"}
-
-
 def design_html(card: pd.DataFrame, verdicts: pd.DataFrame, points, css_class: str = "scorecard") -> str:
     """The lead as HTML: each cell coloured by its handling grade, its every spec's verdict folded under it."""
-    lines = design_lines(card)
-    head = "".join(f"<th>{html.escape(p)}</th>" for p in ["law", *points, "where it holds and where it falls short"])
-    body = []
-    for name, group in card.groupby("series", sort=False):
-        by_point = {row["point"]: row for _, row in group.iterrows()}
-        cells = []
-        for point in points:
-            row = by_point.get(point)
-            if row is None:
-                cells.append("<td>-</td>")
-                continue
-            specs = cell_verdicts(verdicts, {**row, "label": row["label"]})
-            moved = specs["moved_by"] if "moved_by" in specs else [""] * len(specs)
-            items = "".join(f"<li>{html.escape(s)}: {html.escape(v)}"
-                            f"{'' if pd.isna(m) else html.escape(f' ({m:+.2f})')}"
-                            f"{'' if not r or pd.isna(r) else html.escape(f' - {r}')}"
-                            f"{html.escape(f' [moves: {b}]') if isinstance(b, str) and b else ''}</li>"
-                            for s, v, m, r, b in zip(specs["spec"], specs["verdict"], specs["margin"], specs["reason"],
-                                                     moved))
-            cells.append(f"<td style='background:{_COLOURS[row['handling_grade']]}'><b>{html.escape(cell_text(row))}"
-                         f"</b><details class='why'><summary>every spec</summary><ul>{items}</ul></details></td>")
-        body.append(f"<tr><th style='text-align:left'>{html.escape(name)}</th>{''.join(cells)}"
-                    f"<td>{html.escape(lines[name])}</td></tr>")
-    return f"<table class='{css_class}'><tr>{head}</tr>{''.join(body)}</table>"
+    def cell(row) -> tuple[str, str]:
+        specs = cell_verdicts(verdicts, {**row, "label": row["label"]})
+        moved = specs["moved_by"] if "moved_by" in specs else [""] * len(specs)
+        items = "".join(f"<li>{html.escape(s)}: {html.escape(v)}"
+                        f"{'' if pd.isna(m) else html.escape(f' ({m:+.2f})')}"
+                        f"{'' if not r or pd.isna(r) else html.escape(f' - {r}')}"
+                        f"{html.escape(f' [moves: {b}]') if isinstance(b, str) and b else ''}</li>"
+                        for s, v, m, r, b in zip(specs["spec"], specs["verdict"], specs["margin"], specs["reason"],
+                                                 moved))
+        return row["handling_grade"], (f"<b>{html.escape(cell_text(row))}</b><details class='why'><summary>every spec"
+                                       f"</summary><ul>{items}</ul></details>")
+
+    return law_grid_html(card, points, "law", "where it holds and where it falls short", design_lines(card), cell,
+                         css_class)
 
 
 LEAD_TEXT = ("Each law at its defaults flown on the 1 deg/s q-step at Table 7.3's points, graded on the handling sheet "

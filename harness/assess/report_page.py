@@ -80,3 +80,26 @@ def _page(body: list[str]) -> str:
                      f"</details></section>" for slug, (name, parts) in zip(slugs, sections))
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>B747 assessment</title><style>{_STYLE}</style>"
             f"</head><body>{title}<nav><b>Contents:</b> {contents}</nav>{folded}</body></html>")
+
+
+GRADE_COLOURS = {"pass": "#d9f2d9", "mixed": "#fff2cc", "fail": "#f8d7da"}  # a scorecard cell's grade
+
+
+def law_grid_html(card: pd.DataFrame, points, first: str, last: str, lines: dict, cell, css_class: str) -> str:
+    """A scorecard as HTML: one row per series of ``card`` headed ``first``, a cell per point (``cell(row)``: its
+    grade and inner HTML; "-" where the series has no row there), and its sentence (``lines``) under ``last``."""
+    head = "".join(f"<th>{html.escape(p)}</th>" for p in [first, *points, last])
+    body = []
+    for name, rows in card.groupby("series", sort=False):
+        by_point = {row["point"]: row for _, row in rows.iterrows()}
+        cells = []
+        for point in points:
+            row = by_point.get(point)
+            if row is None:
+                cells.append("<td>-</td>")
+                continue
+            grade, inner = cell(row)
+            cells.append(f"<td style='background:{GRADE_COLOURS[grade]}'>{inner}</td>")
+        body.append(f"<tr><th style='text-align:left'>{html.escape(name)}</th>{''.join(cells)}"
+                    f"<td>{html.escape(lines[name])}</td></tr>")
+    return f"<table class='{css_class}'><tr>{head}</tr>{''.join(body)}</table>"

@@ -67,7 +67,8 @@ def mark(verdicts: pd.DataFrame, alternatives: list[tuple[str, pd.DataFrame]]) -
         if table is None or table.empty:
             continue
         table = table.drop_duplicates(KEYS + (["what"] if "what" in table else []))
-        joined = table.join(base[["verdict"]], on=KEYS, rsuffix="_base", how="inner")
+        joined = table.merge(base[["verdict"]].rename(columns={"verdict": "verdict_base"}), left_on=KEYS,
+                             right_index=True, how="inner")
         for key, verdict, was, label in zip(joined[KEYS].itertuples(index=False, name=None), joined["verdict"],
                                             joined["verdict_base"], joined["what"] if "what" in joined else
                                             [what] * len(joined)):

@@ -210,9 +210,6 @@ def scorecard_table(card: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(table)
 
 
-_COLOURS = {"pass": "#d9f2d9", "mixed": "#fff2cc", "fail": "#f8d7da"}
-
-
 def is_variant(series: str) -> bool:
     """A series that sets parameters away from its law's defaults (a design point, a gain): a variant, shown
     folded under the laws; a law at its defaults (the thesis's design) and an outside controller are not."""
@@ -238,23 +235,14 @@ def scorecard_html(card: pd.DataFrame) -> str:
 def _html_rows(card: pd.DataFrame, css_class: str) -> str:
     import html
 
+    from harness.assess.report_page import law_grid_html
+
+    def cell(row) -> tuple[str, str]:
+        edge = f"on the edge of its limit: {row['on_edge']}" if row.get("on_edge") else ""
+        why = "; ".join(text for text in (row["reasons"], edge) if text)
+        reasons = f"<details class='why'><summary>why</summary>{html.escape(why)}</details>" if why else ""
+        return row["grade"], f"<b>{html.escape(_verdicts(row))}</b><br>{html.escape(_figures(row))}{reasons}"
+
     points = [p for p in FOUR_POINTS if p in set(card["point"])]
-    lines = verdict_lines(card)
-    head = "".join(f"<th>{html.escape(p)}</th>" for p in ["series", *points, "where it holds and where it fails"])
-    body = []
-    for name, rows in card.groupby("series", sort=False):
-        by_point = {row["point"]: row for _, row in rows.iterrows()}
-        cells = []
-        for point in points:
-            row = by_point.get(point)
-            if row is None:
-                cells.append("<td>-</td>")
-                continue
-            edge = f"on the edge of its limit: {row['on_edge']}" if row.get("on_edge") else ""
-            why = "; ".join(text for text in (row["reasons"], edge) if text)
-            reasons = f"<details class='why'><summary>why</summary>{html.escape(why)}</details>" if why else ""
-            cells.append(f"<td style='background:{_COLOURS[row['grade']]}'>"
-                         f"<b>{html.escape(_verdicts(row))}</b><br>{html.escape(_figures(row))}{reasons}</td>")
-        body.append(f"<tr><th style='text-align:left'>{html.escape(name)}</th>{''.join(cells)}"
-                    f"<td>{html.escape(lines[name])}</td></tr>")
-    return f"<table class='{css_class}'><tr>{head}</tr>{''.join(body)}</table>"
+    return law_grid_html(card, points, "series", "where it holds and where it fails", verdict_lines(card), cell,
+                         css_class)

@@ -76,7 +76,7 @@ def window_of(spec: Spec, sheet: Sheet, case: Case, others: list[Spec] = ()) -> 
             return start, start + float(case.scenario.params["width_s"])
         return start, start + sheet.constant("figure_window_s")
     if kind == "civil":
-        return start, start + float(sheet.specs["civil_settling_time"].boundaries["limit"]) + sheet.constant("civil_dwell_s")
+        return start, start + float(sheet.spec("civil_settling_time").boundaries["limit"]) + sheet.constant("civil_dwell_s")
     if kind == "step":
         return start, start + sheet.constant("step_window_s")
     if kind == "fit":

@@ -103,6 +103,7 @@ class Sheet:
     constants: dict[str, Constant]
     category_c_points: tuple[str, ...]
     default_category: str
+    whole: dict = field(default_factory=dict)  # a subset's sheet's every spec, for the windows that read another's
 
     def constant(self, name: str) -> float:
         return self.constants[name].value
@@ -118,8 +119,13 @@ class Sheet:
     def subset(self, ids, window: str | None = None) -> "Sheet":
         """The sheet's specs ``ids`` alone, each over ``window`` instead of its own when given (the same criteria
         read over another window, for the tables that compare windows)."""
-        return replace(self, specs={i: self.specs[i] if window is None else replace(self.specs[i], window=window)
-                                    for i in ids if i in self.specs})
+        return replace(self, whole=self.whole or self.specs,
+                       specs={i: self.specs[i] if window is None else replace(self.specs[i], window=window)
+                              for i in ids if i in self.specs})
+
+    def spec(self, spec_id: str) -> Spec:
+        """A spec of the sheet, or of the whole sheet a subset was taken from."""
+        return self.specs[spec_id] if spec_id in self.specs else self.whole[spec_id]
 
     def to_json(self) -> dict:
         """The sheet as ``b747-harness specs --json`` prints it (docs/cli.md)."""
