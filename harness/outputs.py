@@ -101,8 +101,8 @@ def staged_folder(out):
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def write_run(result: Result, out: Path, stem: str, plot: bool = True) -> dict:
-    """Write the run's files into ``out``; the summary, as written to the JSON file."""
+def write_run(result: Result, out: Path, stem: str, plot: bool = True, extra: dict | None = None) -> dict:
+    """Write the run's files into ``out``; the summary, as written to the JSON file (with ``extra``'s keys)."""
     from harness.plotting import plot_result
 
     try:
@@ -110,7 +110,7 @@ def write_run(result: Result, out: Path, stem: str, plot: bool = True) -> dict:
         csv_path = out / f"{stem}.csv"
         with whole(csv_path) as temporary:
             result.data.to_csv(temporary, index=False, float_format=CSV_FLOAT_FORMAT)
-        summary = {"status": result.status, "csv": str(csv_path), **result.summary()}
+        summary = {"status": result.status, "csv": str(csv_path), **result.summary(), **(extra or {})}
         if plot:
             summary["png"] = str(plot_result(result, out / f"{stem}.png"))
         summary_path = out / f"{stem}.json"

@@ -46,9 +46,11 @@ def test_metric_tables_hold_numbers(report):
     assert len(metrics) == 2 + 12 + 4
     steps = metrics[metrics["scenario"] == "q-step"]
     assert steps["rise_time_s"].notna().all() and (steps["rise_time_s"] > 0).all()
-    # a level where the equivalent system grades, none with the reason where it does not (harness.specs.grade)
+    # a level where the equivalent system grades (the worst of its graded specs), none where no spec grades; the
+    # note says why a spec is not graded (harness.specs.grade)
     levels, notes = steps["short_period_level"], steps["loes_note"].fillna("")
-    assert levels.between(1, 4).any() and (levels.between(1, 4) == (notes == "")).all()
+    assert levels.between(1, 4).any() and (levels.between(1, 4) | (notes != "")).all()
+    assert notes[levels.between(1, 4) & (notes != "")].str.contains("not graded").all()
     assert steps["loes_zeta"].gt(0).all() and steps["t72_pass"].isin([True, False]).all()
     levels = pd.read_csv(report / "levels.csv", index_col=0)
     assert list(levels.columns) == ["climb", "cruise", "descent", "approach"]
@@ -251,7 +253,7 @@ def test_scorecard_grades_each_cell_and_says_where_a_law_passes():
     lines = verdict_lines(card)
     assert lines["do-smc-p"] == "holds every verdict at climb, cruise, descent and approach."
     assert lines["do-smc"] == ("holds every verdict at cruise; Level 2 at climb; fails Table 7.2 at descent; "
-                               "fails civil (overshoot 2.0 %) at approach.")
+                               "fails civil at approach.")
     assert "(10 s" not in " ".join(scorecard_table(card).iloc[:, 1:5].to_numpy().ravel())
 
 

@@ -53,7 +53,9 @@ def test_clear_refuses_bad_input_before_any_work(capsys):
                             (["--criteria", "looks"], "--criteria names 'looks'"),
                             (["--budget", "5"], "--budget 5 is too small for these criteria"),
                             (["--budget", "0"], "--budget 0 is not accepted"),
-                            (["--criteria", "tracking_error,tracking_error"], "names tracking_error twice")):
+                            (["--criteria", "tracking_error,tracking_error"], "names tracking_error twice"),
+                            (["--criteria", "marginsx"], "--criteria names 'marginsx'"),
+                            (["--criteria", "tracking_error,handling:tracking_error"], "as tracking_error too")):
         assert main(["clear", "--controller", "do-smc-p", *arguments]) == 2
         assert says in capsys.readouterr().err
 

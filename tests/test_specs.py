@@ -52,6 +52,9 @@ def test_the_design_margin_is_conduit_s_normalised_distance():
     assert judge(damping, handling, 0.25, "B").margin == pytest.approx(-0.5)
     assert judge(damping, handling, 1.15, "B").margin == pytest.approx(0.85 / 1.7)  # the upper edge: over the band
     assert judge(damping, handling, 1.95, "B").margin == pytest.approx(0.05 / 1.7)
+    # past 2.00, an edge Level 2 shares with Level 1, a damping is already Level 3: past the Level 2/3 boundary
+    beyond = judge(damping, handling, 2.07, "B")
+    assert beyond.verdict == "L3" and beyond.margin == pytest.approx(-1.0 - 0.07 / 1.7)
     # CAP's floors (Category C, Figure 3): omega_sp >= 0.70 rad/s at Level 1, 0.40 at Level 2
     cap = handling.specs["sp_cap"]
     low_omega = judge(cap, handling, 1.0, "C", None, {"loes_omega_rad_s": 0.55, "n_alpha_g_rad": 5.0})
@@ -95,6 +98,10 @@ def test_a_specs_file_changes_the_verdicts_that_depend_on_it_and_no_other(tmp_pa
     ("[specs.sp_delay]\nwindow = \"later\"\n", "window is 'later'; accepted: campaign"),
     ("[specs]\nsp_delay = 3\n", "must be a table of fields"),
     ("not toml = [", "is not valid TOML"),
+    ("[specs.mine]\nsheet = \"handling\"\ncriterion = \"x\"\nclass = \"soft\"\nsource = \"S\"\nmanoeuvre = [\"q-step\"]\n"
+     "quantity = \"no_such_metric\"\nwindow = \"step\"\nsense = \"upper\"\nboundaries = { limit = 1.0 }\n",
+     "quantity 'no_such_metric' is no figure the grading knows"),
+    ("[specs.tracking_error]\nboundaries = { limit = -1.0 }\n", "an abs-upper limit bounds a magnitude"),
 ])
 def test_a_bad_specs_file_is_refused_in_one_sentence_before_any_work(tmp_path, capsys, text, says):
     assert main(["specs", "--specs", _write(tmp_path, text)]) == 2

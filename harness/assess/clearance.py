@@ -102,8 +102,10 @@ def resolve_criteria(text: str | None, scenario_name: str, sheet_name: str = "ha
                 raise HarnessError(f"--criteria names '{name}'; accepted: {', '.join(accepted)} (or SHEET:SPEC, "
                                    "b747-harness specs lists them).")
             criterion = Criterion(name, on, (spec_id,))
-        if any(c.name == criterion.name for c in chosen):
-            raise HarnessError(f"--criteria names {name} twice; give each criterion once.")
+        same = next((c for c in chosen if c.name == criterion.name or (c.sheet, c.specs) == (on, criterion.specs)), None)
+        if same is not None:
+            said = "twice" if same.name == criterion.name else f"as {same.name} too"
+            raise HarnessError(f"--criteria names {name} {said}; give each criterion once.")
         spec = sheets[criterion.sheet].specs[criterion.specs[0]]
         if not criterion.margins and scenario_name not in spec.manoeuvre:
             raise HarnessError(f"--criteria {name} is not graded on a {scenario_name}; it is graded on "
@@ -278,9 +280,10 @@ def plan(budget: int, criteria: list[Criterion], dims: int) -> list[tuple[int, i
 
     smallest = sum(_cost(c, SMALLEST_POPULATION, 0, dims) for c in criteria)
     if budget < smallest:
+        margin = f", a margin search {MARGIN_RUNS_PER_CASE} runs a case" if any(c.margins for c in criteria) else ""
         raise HarnessError(f"--budget {budget} is too small for these criteria: the smallest search (a generation of "
-                           f"{SMALLEST_POPULATION} cases a criterion, a margin search {MARGIN_RUNS_PER_CASE} runs a "
-                           f"case, the local round and the worst case flown again) takes {smallest} runs.")
+                           f"{SMALLEST_POPULATION} cases a criterion{margin}, the local round and the worst case flown "
+                           f"again) takes {smallest} runs.")
     surplus = (budget - smallest) // len(criteria)  # each criterion its smallest search and an equal part of the rest
     plans = []
     for criterion in criteria:

@@ -44,6 +44,9 @@ def design_columns(rows: pd.DataFrame) -> dict:
     hard_failed = ((graded["class"] == "hard") & (graded["margin"].astype(float) < 0)).any()
     grade = ("fail" if margin is None or hard_failed or margin < MIXED_FLOOR else "pass" if margin >= 0 else "mixed")
     moving = rows[rows["robust"] == "no"] if "moved_by" in rows else rows.iloc[:0].assign(moved_by="")
+    if not (rows["class"] == "hard").any():  # assess --campaign or --no-margins: no margin searched
+        not_graded = pd.concat([not_graded, pd.DataFrame({"spec": ["stability margins"], "reason": [
+            "not searched in this assessment (--campaign, --no-margins)"]})], ignore_index=True)
     return {"level": max(levels) if levels else None, "design_margin": margin, "limiting_spec": spec,
             "handling_grade": grade, "not_graded": " | ".join(f"{s}: {r}" for s, r in zip(not_graded["spec"],
                                                                                       not_graded["reason"])),
@@ -61,7 +64,9 @@ def cell_text(row) -> str:
     if margin is None or pd.isna(margin):
         return "nothing graded"
     moves = " · moves" if isinstance(row.get("not_robust"), str) and row["not_robust"] else ""
-    return f"{_level_text(row['level'])}, margin {margin:+.2f} ({row['limiting_spec']}){moves}"
+    names = row.get("not_graded_specs")
+    unsearched = " · margins not searched" if isinstance(names, str) and "stability margins" in names else ""
+    return f"{_level_text(row['level'])}, margin {margin:+.2f} ({row['limiting_spec']}){moves}{unsearched}"
 
 
 def design_lines(card: pd.DataFrame) -> dict[str, str]:

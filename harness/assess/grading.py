@@ -102,14 +102,12 @@ def verdict_columns(prefix: str, verdicts: dict, items: dict) -> dict:
 
 
 def worst_level(verdicts: dict, ids) -> tuple[int | None, str]:
-    """The worst level of the specs ``ids`` and why there is none (a spec not graded)."""
+    """The worst level of the specs ``ids`` that grade (None when none does) and why the others do not."""
     present = [verdicts[i] for i in ids if i in verdicts]
-    missing = [v for v in present if not v.graded]
-    if not present:
-        return None, ""
-    if missing:
-        return None, missing[0].reason
-    return max(v.level for v in present), ""
+    graded = [v for v in present if v.graded]
+    note = "; ".join(dict.fromkeys(f"{v.spec} not graded: {v.reason}" if graded else v.reason
+                                   for v in present if not v.graded))
+    return (max(v.level for v in graded) if graded else None), note
 
 
 def _graded_row(row: dict, case, sheets: dict) -> dict:

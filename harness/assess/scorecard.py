@@ -91,14 +91,14 @@ def _cell(row: dict) -> dict:
     """A scorecard cell from a graded row: the verdicts over the whole run where the row has them (``long_*``),
     those over the campaign's window beside them (``*_window``), the level, the figures and the grade."""
     whole = _known(row.get("long_t72_pass"))
-    verdicts = {"t72_pass": bool(row["long_t72_pass"] if whole else row["t72_pass"]),
-                "sse_pass": bool(row["long_sse_pass"] if whole else row["sse_pass"]),
-                "civil_pass": bool(row["civil_pass"])}
+    verdicts = {"t72_pass": _verdict(row["long_t72_pass"] if whole else row["t72_pass"]),
+                "sse_pass": _verdict(row["long_sse_pass"] if whole else row["sse_pass"]),
+                "civil_pass": _verdict(row["civil_pass"])}
     reasons = {"t72_pass": row["long_t72_reason"] if whole else row["t72_reason"],
                "sse_pass": row["long_sse_reason"] if whole else row["sse_reason"], "civil_pass": row["civil_reason"]}
     window_civil = row.get("window_civil_pass")
-    in_window = {"t72_pass": bool(row["t72_pass"]), "sse_pass": bool(row["sse_pass"]),
-                 "civil_pass": bool(window_civil) if _known(window_civil) else verdicts["civil_pass"]}
+    in_window = {"t72_pass": _verdict(row["t72_pass"]), "sse_pass": _verdict(row["sse_pass"]),
+                 "civil_pass": _verdict(window_civil) if _known(window_civil) else verdicts["civil_pass"]}
     cell = {"point": row["point"], "status": row["status"], **verdicts,
             **{f"{column}_window": in_window[column] for column, _ in VERDICTS},
             "window_s": row["window_s"], "whole_run_s": row["long_window_s"] if whole else row["window_s"],
@@ -118,6 +118,11 @@ def _level(value) -> int | None:
 def level_text(level: int) -> str:
     """A MIL-F-8785C level as the standard has it: it defines Levels 1-3 only."""
     return "worse than Level 3" if level > 3 else f"Level {level}"
+
+
+def _verdict(value) -> bool | None:
+    """A verdict column's value: met, not met, or None when not graded (the run left the model inside its window)."""
+    return bool(value) if _known(value) else None
 
 
 def _grade(cell: dict) -> str:
@@ -140,7 +145,8 @@ def verdict_lines(card: pd.DataFrame) -> dict[str, str]:
         passing = list(rows.loc[rows["grade"] == "pass", "point"])
         failures: dict[str, list] = {}
         for _, row in rows[rows["grade"] != "pass"].iterrows():
-            what = [f"fails {label}" for column, label in VERDICTS if not row[column]]
+            what = [f"fails {label}" if row[column] is False else f"{label} not graded"
+                    for column, label in VERDICTS if row[column] is not True]
             if row["status"] != "ok":
                 what.insert(0, STATUS_WORDS.get(row["status"], row["status"]))
             level = _level(row["short_period_level"])
@@ -164,8 +170,8 @@ def _and(names: list[str]) -> str:
 
 def _figures_of(item: str, rows: list) -> str:
     """The figures behind a failed verdict, where one number says it: " (overshoot 6.2-16.8 %)"."""
-    column, label = {"fails civil": ("overshoot_pct", "overshoot"),
-                     "fails steady-state error": ("steady_state_error_pct", "|error|")}.get(item, (None, None))
+    # the civil verdict has four items, the overshoot seldom the failing one: its reasons say which
+    column, label = {"fails steady-state error": ("steady_state_error_pct", "|error|")}.get(item, (None, None))
     values = [abs(r[column]) for r in rows if column and r[column] is not None and not math.isnan(r[column])]
     if not values:
         return ""
@@ -181,7 +187,9 @@ def _figures(row) -> str:
             f"SSE {number(row['steady_state_error_pct'], ' %')}")
 
 
-def _mark(passed: bool) -> str:
+def _mark(passed: bool | None) -> str:
+    if passed is None:
+        return "n/g"
     return "✓" if passed else "✗"
 
 

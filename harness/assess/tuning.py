@@ -86,7 +86,7 @@ def case_verdicts(result, scenario, point_name: str, point: FlightPoint, sheet=N
             "civil_pass": verdict_columns("civil", on_thesis, VERDICT_SPECS["civil"])["civil_pass"],
             "short_period_level": worst_level(on_sheet, LEVEL_SPECS["short_period_level"])[0]
             if scenario.name == "q-step" else None,
-            "design_margin": margin, "limiting_spec": limiting,
+            "case_design_margin": margin, "case_limiting_spec": limiting,  # the run's specs, no margin searched
             "verdicts": [{"spec": v.spec, "class": sheet.specs[v.spec].spec_class, "verdict": v.verdict,
                           "margin": v.margin, "reason": v.reason} for v in verdicts],
             "tracking_error": float(np.sum(np.abs(y - y_c)[1:] * np.diff(t)) / (amplitude * length)),

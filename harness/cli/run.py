@@ -69,12 +69,13 @@ def cmd_run(args) -> int:
         result = outcome.value[0]
     add_true_disturbance(result, controller)
 
-    summary = write_run(result, Path(args.out), f"{point.label}_{scenario.name}_{controller.name}_{backend.name}",
-                        plot=not args.no_plot)
-    csv_path = summary["csv"]
     verdicts = run_verdicts(result, scenario, point, sheets)
+    graded = {"verdicts": verdicts, "specs_file": str(Path(args.specs).resolve()) if args.specs else None}
+    summary = write_run(result, Path(args.out), f"{point.label}_{scenario.name}_{controller.name}_{backend.name}",
+                        plot=not args.no_plot, extra=graded)
+    csv_path = summary["csv"]
     if args.json:
-        say(json.dumps(json_safe({**summary, "verdicts": verdicts}), indent=2))
+        say(json.dumps(json_safe(summary), indent=2))
     else:
         say(f"{scenario.name} at {point.label} with controller {controller.name} on {backend.name}: {result.status}"
               + (f" at {result.stop['time_s']} s ({result.stop['reason']})" if result.stop else "")

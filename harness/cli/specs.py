@@ -22,7 +22,8 @@ def cmd_specs(args) -> int:
         say(f"sheet {sheet.name}: {sheet.description}")
         for spec in sheet.specs.values():
             say(f"  {spec.id:<24} {spec.spec_class:<10} {spec.criterion}")
-            say(f"  {'':<24} on {', '.join(spec.manoeuvre)}, window {spec.window}; {_boundaries(spec.boundaries)}")
+            say(f"  {'':<24} {spec.quantity} on {', '.join(spec.manoeuvre)}, window {spec.window}; {SENSE_WORDS[spec.sense]} "
+                f"{_boundaries(spec.boundaries)}")
             say(f"  {'':<24} source: {spec.source}" + (f" (reason: {spec.reason})" if spec.reason else ""))
         say("  constants:")
         for constant in sheet.constants.values():
@@ -30,6 +31,9 @@ def cmd_specs(args) -> int:
             say(f"    {constant.name} = {constant.value:g} {constant.unit} (range {constant.range[0]:g} to "
                 f"{constant.range[1]:g}; {constant.source}{why})")
     return 0
+
+
+SENSE_WORDS = {"upper": "at most", "lower": "at least", "abs-upper": "in magnitude at most", "band": "within"}
 
 
 def _boundaries(bounds: dict) -> str:

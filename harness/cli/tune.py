@@ -163,7 +163,7 @@ def _design_margin(confirmed: dict, hard: list[dict]) -> dict:
     margins = {}
     for name, by_backend in confirmed.items():
         v = by_backend["native"]
-        candidates = [(v["design_margin"], v["limiting_spec"])] if v.get("design_margin") is not None else []
+        candidates = [(v["case_design_margin"], v["case_limiting_spec"])] if v.get("case_design_margin") is not None else []
         candidates += [(h["margin"], h["spec"]) for h in hard if h["point"] == name and h["margin"] is not None]
         margins[name] = dict(zip(("margin", "spec"), min(candidates))) if candidates else {"margin": None, "spec": ""}
     return margins

@@ -228,6 +228,9 @@ UNDEFINED_WORDS = {"rise_time_s": "never rises to 90 % of the demand",
                    "settling_time_1pct_s": "never settles within 1 % of the demand (or chatters beyond it)",
                    "rise_time_ss_s": "rise_time_ss_s undefined (never crosses 90 % of its steady state)",
                    "settling_time_5pct_ss_s": "settling_time_5pct_ss_s undefined (never inside its 5 % band)"}
+KNOWN_OTHER = ("chatter_half_pp_pct", "settling_time_1pct_s", "angle_beyond_validity_deg")
+LINEAR_QUANTITIES = ("phugoid_zeta", "phugoid_time_to_double_s", "spiral_time_to_double_s")
+MARGIN_QUANTITIES = ("gain_margin_upper_db", "gain_margin_lower_db", "delay_margin_s")
 LOES_QUANTITIES = ("loes_zeta", "loes_omega_rad_s", "loes_delay_s", "loes_cap_1_s2", "roll_time_constant_s",
                    "dutch_roll_zeta", "dutch_roll_omega_rad_s", "dutch_roll_zeta_omega_rad_s")
 
@@ -376,3 +379,11 @@ def time_to_double_s(eigenvalue_1_s: float, zeta: float | None = None, omega_rad
     """ln 2 over the growth rate (a real eigenvalue's, or -zeta omega of an oscillation); infinite when stable."""
     rate = eigenvalue_1_s if zeta is None else -zeta * omega_rad_s
     return math.log(2.0) / rate if rate > 0 else math.inf
+
+
+def known_quantities() -> tuple[str, ...]:
+    """Every figure a spec may grade (its ``quantity``): the time-domain metrics (harness.metrics), the
+    equivalent systems' parameters, the bare aircraft's modes and the stability margins."""
+    from harness.metrics import ALL_METRIC_KEYS
+
+    return (*ALL_METRIC_KEYS, *KNOWN_OTHER, *LOES_QUANTITIES, *LINEAR_QUANTITIES, *MARGIN_QUANTITIES)

@@ -146,18 +146,30 @@ def level_array(spec: Spec, value, category: str, floor_values: dict | None = No
     return level
 
 
+def _side_margin(inside: float, edges: tuple[float, float, float], scale: float) -> float:
+    """One side's margin: ``inside`` the signed distance inside the Level 1 edge; ``edges`` the Level 1, 2 and 3
+    edges on that side, measured the same way (how far each lies outside Level 1's). Linear through 0 at the
+    Level 1 edge and -1 at the Level 2 edge; past an edge that Level 2 (and 3) share with Level 1, the value is
+    already past the Level 2/3 (and the Level 3) boundary: -1 (-2) and down from there."""
+    _, second, third = edges
+    if inside >= 0 or second > 0:
+        return inside / (second if second > 0 else scale)
+    shared = 2 if third <= 0 else 1
+    return -shared + inside / scale
+
+
 def _level_margin(spec: Spec, value: float, bounds: dict) -> float:
-    first, second = bounds["L1"], bounds["L2"]
+    first, second, third = bounds["L1"], bounds["L2"], bounds["L3"]
     if spec.sense == "band":
-        (low1, high1), (low2, high2) = first, second
+        (low1, high1), (low2, high2), (low3, high3) = first, second, third
         width = high1 - low1 if math.isfinite(high1 - low1) and high1 > low1 else 1.0
-        below = (value - low1) / (low1 - low2 if low1 > low2 else (abs(low1) or width))
-        above = (high1 - value) / (high2 - high1 if math.isfinite(high2) and high2 > high1 else width)
+        below = _side_margin(value - low1, (0.0, low1 - low2, low1 - low3), abs(low1) or width)
+        above = _side_margin(high1 - value, (0.0, high2 - high1, high3 - high1), width)
         return min(below, above)
     if spec.sense == "lower":
-        return (value - first) / (first - second if first > second else (abs(first) or 1.0))
+        return _side_margin(value - first, (0.0, first - second, first - third), abs(first) or 1.0)
     measured = abs(value) if spec.sense == "abs-upper" else value
-    return (first - measured) / (second - first if second > first else (abs(first) or 1.0))
+    return _side_margin(first - measured, (0.0, second - first, third - first), abs(first) or 1.0)
 
 
 def _judge_levels(spec: Spec, value: float, bounds: dict, floors: dict, floor_values: dict,

@@ -213,6 +213,9 @@ def _check_boundaries(spec_id: str, sense: str, boundaries, floors, where: str) 
             raise HarnessError(f"{where} spec {spec_id}'s boundaries per category must be tables.")
         keys = set(table)
         if "limit" in keys:
+            if sense == "abs-upper" and isinstance(table["limit"], (int, float)) and table["limit"] < 0:
+                raise HarnessError(f"{where} spec {spec_id}'s limit is {table['limit']:g}; an abs-upper limit bounds "
+                                   "a magnitude: give it >= 0.")
             allowed = {"limit", "below_altitude_ft", "limit_below"}
             if not keys <= allowed:
                 raise HarnessError(f"{where} spec {spec_id}'s boundaries mix a limit with '{sorted(keys - allowed)[0]}'; "
@@ -356,7 +359,17 @@ def load_sheets(specs_file: str | Path | None = None) -> dict[str, Sheet]:
         where = f"--specs {specs_file}"
         overrides = _read(path, "--specs file")
         _check_override_names(overrides, where)
-    return {name: _assemble(name, _builtin_raw("common"), _builtin_raw(name), overrides, where) for name in SHEET_NAMES}
+    sheets = {name: _assemble(name, _builtin_raw("common"), _builtin_raw(name), overrides, where) for name in SHEET_NAMES}
+    if specs_file is not None:  # a user's spec grades a figure the grading knows (the built-in ones are tested)
+        from harness.specs.grade import known_quantities
+
+        known = known_quantities()
+        for sheet in sheets.values():
+            for spec in sheet.specs.values():
+                if spec.quantity not in known:
+                    raise HarnessError(f"{where} spec {spec.id}'s quantity {spec.quantity!r} is no figure the grading "
+                                       f"knows; accepted: {', '.join(known)}.")
+    return sheets
 
 
 @functools.lru_cache(maxsize=1)
