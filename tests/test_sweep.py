@@ -213,7 +213,8 @@ def test_histories_are_stored_when_asked(tmp_path):
     # a level wherever the equivalent system grades (harness.specs.grade), none with the reason where it does not
     levels, notes = results["short_period_level"], results["short_period_note"].fillna("")
     assert (levels.between(1, 4) | levels.isna()).all() and levels.notna().any()
-    assert (notes[levels.isna()] != "").all() and (notes[levels.notna()] == "").all()
+    assert (notes[levels.isna()] != "").all()
+    assert notes[levels.notna() & (notes != "")].str.contains("not graded").all()  # a spec of the level not graded
 
 
 def test_a_gain_grid_runs_in_one_unit_with_the_numbers_of_each_value_alone():

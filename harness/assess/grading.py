@@ -244,7 +244,7 @@ def table_5_1_changes(graded: pd.DataFrame, bare: pd.DataFrame) -> pd.DataFrame:
     """Every short-period grade that the thesis's Table 5.1 damping minima would change."""
     rows = []
     if "short_period_level_thesis_table_5_1" in graded:
-        loes = graded[graded["short_period_level"].notna()]
+        loes = graded[graded["short_period_level"].notna() & graded["short_period_level_thesis_table_5_1"].notna()]
         changed = loes[loes["short_period_level"] != loes["short_period_level_thesis_table_5_1"]]
         for _, row in changed.iterrows():
             rows.append({"source": f"{row['campaign']}: {row['series']}", "point": row["point"],
