@@ -243,3 +243,14 @@ def test_run_reads_parameters_from_a_file_and_prints_its_verdicts(tmp_path, caps
     assert {v["sheet"] for v in report["verdicts"]} == {"handling", "thesis"}
     assert main(["run", "--controller", "ndi-pi", "--params", str(params), "--out", str(tmp_path)]) == 2
     assert "holds parameters of 'do-smc-p', not of --controller ndi-pi" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_tune_grades_on_the_thesis_sheet_too(capsys):
+    """tune --sheet thesis: the objective reads the step window both sheets share (common.toml's step_window_s)."""
+    assert main(["tune", "--controller", "do-smc-p", "--param", "kp=0.5:3", "--budget", "10", "--points", "cruise",
+                 "--sheet", "thesis", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["sheet"] == "thesis" and report["cost"] <= report["default_cost"]
+    specs = {v["spec"] for v in report["verdicts"]["cruise"]["native"]["verdicts"]}
+    assert {"t72_overshoot", "civil_settling_time"} <= specs
