@@ -28,9 +28,11 @@ from harness.assess.equivalent_systems import (  # noqa: F401  the fits, importa
 )
 from harness.metrics import ResponseRules, final_mean
 from harness.specs.judge import PEAK_RULE, level_array  # noqa: F401  PEAK_RULE importable from here as before
+from harness.specs import grade as _grade
 from harness.specs.sheet import CATEGORIES, builtin_sheets
 
 WORSE_THAN_LEVEL_3 = 4
+n_alpha_g_rad = _grade.n_alpha_g_rad  # the formula, importable from here as before
 _THESIS, _HANDLING = builtin_sheets()["thesis"], builtin_sheets()["handling"]
 # the thesis sheet's items of each verdict: metric (or civil item) -> spec
 TABLE_7_2_SPECS = {"delay_time_ss_s": "t72_delay_time", "rise_time_ss_s": "t72_rise_time",
@@ -203,12 +205,6 @@ def dutch_roll_level(zeta: float, omega_rad_s: float, category: str) -> int:
 def delay_level(delay_s: float) -> int:
     """MIL-F-8785C Table XIV: equivalent time delay 0.10, 0.20, 0.25 s."""
     return _level(_HANDLING, ("sp_delay",), {"loes_delay_s": delay_s}, "B")
-
-
-def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -> float:
-    """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
-    3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
-    return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2
 
 
 def dropback(time_s, q_rad_s, theta_rad, release_s: float) -> dict[str, float]:

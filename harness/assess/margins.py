@@ -290,28 +290,36 @@ def margins_table(make_backend: Callable[[], Backend], points: list[FlightPoint]
                               channel_of.get(declare(name, ())["scenario"], "elevator"))
                        for point in points] for name in controllers}
 
-    def notes(answers) -> list:  # figures, or why there are none
-        return [a if isinstance(a, dict) else f"unaltered, {a}" for a in answers]
-
-    builtin = iter(notes(search_margins([s for name in controllers if name not in outside for s in searches[name]],
+    builtin = iter(unaltered_notes(search_margins([s for name in controllers if name not in outside for s in searches[name]],
                                         make_backend)))
     rows = []
     for name in controllers:
         if name in outside:
             outcome = run_contained(search_margins, (searches[name], make_backend), OUTSIDE_TIME_LIMIT_S, daemon=False,
                                     log_path=outside_log())
-            answers = (notes(outcome.value) if outcome.failure is None
+            answers = (unaltered_notes(outcome.value) if outcome.failure is None
                        else [f"its search failed: {outcome.failure}"] * len(points))
         else:
             answers = [next(builtin) for _ in searches[name]]
         for search, answer in zip(searches[name], answers):
-            figures = answer if isinstance(answer, dict) else {"gain_margin_db": {}}
-            rows.append({"controller": search.law, "channel": search.channel, "point": search.point.label,
-                         "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
-                         "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
-                         "delay_margin_s": figures.get("delay_margin_s"),
-                         "note": "" if isinstance(answer, dict) else answer})
-    return pd.DataFrame(rows)
+            rows.append({"channel": search.channel, **margin_row(search.law, search.point.label, answer)})
+    return pd.DataFrame(rows)[["controller", "channel", "point", "gain_margin_lower_db", "gain_margin_upper_db",
+                               "delay_margin_s", "note"]]
+
+
+def unaltered_notes(answers: list) -> list:
+    """search_margins' answers with each failure said as the unaltered loop's: figures, or why there are none."""
+    return [a if isinstance(a, dict) else f"unaltered, {a}" for a in answers]
+
+
+def margin_row(controller: str, point_label: str, answer) -> dict:
+    """One margin search's answer as a row of margins_table (what harness.assess.point_grading.margins_verdicts
+    grades): its figures, or, for a note, none and the note."""
+    figures = answer if isinstance(answer, dict) else {"gain_margin_db": {}}
+    return {"controller": controller, "point": point_label,
+            "gain_margin_lower_db": figures["gain_margin_db"].get("lower"),
+            "gain_margin_upper_db": figures["gain_margin_db"].get("upper"),
+            "delay_margin_s": figures.get("delay_margin_s"), "note": "" if isinstance(answer, dict) else answer}
 
 
 # a failure's note (instability's reasons, margins_table's) as the table's cell says it, first match

@@ -165,34 +165,37 @@ def design_costs(make_controller, make_backend, designs: np.ndarray, names: list
 
 def margin_shortfalls(make_controller, designs, names, fixed, combos, scenario, sheet=None) -> np.ndarray:
     """Each design's hard specs (the sheet's stability margins) at each combination of point and sample, the sum
-    of their design margins below zero, from one nonlinear margin search a case (all in lockstep rounds,
-    harness.assess.margins.search_margins), graded as the assessment grades them; design-major, as the cases."""
-    import pandas as pd
-
+    of their design margins below zero, graded as the assessment grades them (``hard_verdicts``); design-major, as
+    the cases."""
     from harness.assess.clearance import CHANNEL_OF
-    from harness.assess.point_grading import margins_verdicts
-    from harness.assess.margins import Search, search_margins
-    from harness.backend import make_backend
+    from harness.assess.margins import Search
 
-    sheet = sheet or builtin_sheets()[TUNING_SHEET]
     searches = []
     for j in range(designs.shape[1]):
         params = {**fixed, **{name: float(designs[i, j]) for i, name in enumerate(names)}}
-        for k, (name, point, sample) in enumerate(combos):
+        for name, point, sample in combos:
             searches.append(Search(f"design {j}", lambda params=params: make_controller(params), point,
                                    CHANNEL_OF[scenario.name], tuple(sample)))
-    answers = search_margins(searches, lambda **options: make_backend("native", **options))
-    rows = pd.DataFrame([{"controller": s.law, "point": f"{i}",
-                          "gain_margin_lower_db": a["gain_margin_db"]["lower"] if isinstance(a, dict) else None,
-                          "gain_margin_upper_db": a["gain_margin_db"]["upper"] if isinstance(a, dict) else None,
-                          "delay_margin_s": a["delay_margin_s"] if isinstance(a, dict) else None,
-                          "note": "" if isinstance(a, dict) else f"unaltered, {a}"}
-                         for i, (s, a) in enumerate(zip(searches, answers))])
-    verdicts = margins_verdicts(rows, {sheet.name: sheet})
-    # the category of each search's point decides nothing for the margins (their limits are flat)
-    hard = verdicts[verdicts["class"] == "hard"]
-    shortfall = (-hard["margin"].astype(float)).clip(lower=0.0).groupby(hard["point"].astype(int)).sum()
+    verdicts = hard_verdicts(searches, [str(i) for i in range(len(searches))], sheet)
+    shortfall = (-verdicts["margin"].astype(float)).clip(lower=0.0).groupby(verdicts["point"].astype(int)).sum()
     return np.array([shortfall.get(i, 0.0) for i in range(len(searches))])
+
+
+def hard_verdicts(searches, labels: list[str], sheet=None):
+    """The sheet's hard specs of each margin search (harness.assess.margins.Search, all in lockstep rounds on the
+    native plant), graded as the assessment grades them (harness.assess.point_grading.margins_verdicts): the
+    verdicts table's rows, ``point`` the search's label."""
+    import pandas as pd
+
+    from harness.assess.margins import margin_row, search_margins, unaltered_notes
+    from harness.assess.point_grading import margins_verdicts
+    from harness.backend import make_backend
+
+    sheet = sheet or builtin_sheets()[TUNING_SHEET]
+    answers = unaltered_notes(search_margins(searches, lambda **options: make_backend("native", **options)))
+    rows = pd.DataFrame([margin_row(s.law, label, a) for s, label, a in zip(searches, labels, answers)])
+    verdicts = margins_verdicts(rows, {sheet.name: sheet})
+    return verdicts[verdicts["class"] == "hard"]
 
 
 def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], default: dict[str, float],

@@ -174,13 +174,10 @@ def _margin_verdicts(figures: dict, name: str, point, sheets: dict) -> list[dict
     """The nonlinear margins graded on the sheets' margin specs (harness.assess.point_grading.margins_verdicts)."""
     import pandas as pd
 
+    from harness.assess.margins import margin_row
     from harness.assess.point_grading import margins_verdicts
 
-    row = pd.DataFrame([{"controller": name, "point": point.label, "note": "",
-                         "gain_margin_lower_db": figures["gain_margin_db"]["lower"],
-                         "gain_margin_upper_db": figures["gain_margin_db"]["upper"],
-                         "delay_margin_s": figures["delay_margin_s"]}])
-    verdicts = margins_verdicts(row, sheets)
+    verdicts = margins_verdicts(pd.DataFrame([margin_row(name, point.label, figures)]), sheets)
     return verdicts[["sheet", "spec", "verdict", "margin", "reason", "value"]].to_dict("records")
 
 

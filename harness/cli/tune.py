@@ -132,29 +132,18 @@ BOUND_FRACTION = 0.01  # a gain within this fraction of its range from a bound h
 
 def _hard_specs(args, params: dict, points, scenario, sheet, builtin: bool) -> list[dict]:
     """The sheet's hard specs (the stability margins, a margin search a point) of the best design, graded as the
-    assessment grades them (harness.assess.point_grading.margins_verdicts), at each tuning point; none for a step whose
-    loop the margins do not break, or an outside controller (its margins: b747-harness margins)."""
+    assessment grades them (harness.assess.tuning.hard_verdicts), at each tuning point; none for a step whose loop
+    the margins do not break, or an outside controller (its margins: b747-harness margins)."""
+    from controllers import make_controller
     from harness.assess.clearance import CHANNEL_OF
-    from harness.assess.point_grading import margins_verdicts
-    from harness.assess.margins import Search, search_margins
-    from harness.backend import make_backend
+    from harness.assess.margins import Search
+    from harness.assess.tuning import hard_verdicts
 
     if not builtin or scenario.name not in CHANNEL_OF or not any(s.spec_class == "hard" for s in sheet.specs.values()):
         return []
-    from controllers import make_controller
-
     searches = [Search(args.controller, lambda: make_controller(args.controller, params), point,
                        CHANNEL_OF[scenario.name]) for _, point in points]
-    answers = search_margins(searches, lambda **options: make_backend("native", **options))
-    import pandas as pd
-
-    rows = pd.DataFrame([{"controller": args.controller, "point": name,
-                          "gain_margin_lower_db": a["gain_margin_db"]["lower"] if isinstance(a, dict) else None,
-                          "gain_margin_upper_db": a["gain_margin_db"]["upper"] if isinstance(a, dict) else None,
-                          "delay_margin_s": a["delay_margin_s"] if isinstance(a, dict) else None,
-                          "note": "" if isinstance(a, dict) else f"unaltered, {a}"}
-                         for (name, _), a in zip(points, answers)])
-    verdicts = margins_verdicts(rows, {sheet.name: sheet})
+    verdicts = hard_verdicts(searches, [name for name, _ in points], sheet)
     return verdicts[["point", "spec", "verdict", "margin", "reason", "value"]].to_dict("records")
 
 

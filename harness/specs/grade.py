@@ -146,21 +146,28 @@ def settling_1pct_s(t, y, rules: ResponseRules) -> float | None:
     return settling_time(t, y, 0.01)
 
 
+def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -> float:
+    """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
+    3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
+    return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2
+
+
 def n_alpha_at(point) -> float:
-    """Normal load factor per angle of attack at a point, n/alpha = -Zw U0 / ((1 - Zwdot) g) (g/rad)."""
+    """n/alpha at a point (g/rad), from the tables' derivatives and the trim there."""
     from harness.flight_points import reference_condition
     from harness.plant.aircraft_data import default_schedule
     from harness.plant.atmosphere import gravity_fps2
 
     derivatives = default_schedule().lookup_named(point.mach, point.altitude_ft)
-    return (-derivatives["Zw"] / (1.0 - derivatives["Zwdot"]) * reference_condition(point).u_fps
-            / float(gravity_fps2(point.altitude_ft)))
+    return n_alpha_g_rad(derivatives["Zw"], derivatives["Zwdot"], reference_condition(point).u_fps,
+                         float(gravity_fps2(point.altitude_ft)))
 
 
-def _loes(case: Case, sheet: Sheet) -> dict:
+def equivalent_systems(case: Case, sheet: Sheet) -> dict:
     """The equivalent systems of the case's step over the fit window: the held-zero and free short-period fits of a
-    q-step, the roll mode of a p-step, the Dutch roll of an r-step; with ``invalid`` why none grades (by the sheet's
-    loes_max_rms and loes_zero_proximity: the fits themselves are made once a window, ``_fitted``)."""
+    q-step, the roll mode of a p-step, the Dutch roll of an r-step; ``invalid``, why they grade nothing ("" when they
+    do), by the sheet's loes_max_rms and loes_zero_proximity (the fits themselves are made once a window,
+    ``_fitted``)."""
     from harness.assess import equivalent_systems as es
 
     window = (_step_start(case), _step_start(case) + sheet.constant("loes_fit_window_s"))
@@ -236,20 +243,19 @@ LOES_QUANTITIES = ("loes_zeta", "loes_omega_rad_s", "loes_delay_s", "loes_cap_1_
 
 
 def _quantity(spec: Spec, sheet: Sheet, case: Case, window, rules: ResponseRules):
-    """The figure ``spec`` grades, and what else the judge needs: (value, floors' values, settled metrics)."""
+    """The time-domain figure ``spec`` grades over ``window``, and the response's metrics there (None where the
+    figure is not one of them)."""
     if spec.quantity == "angle_beyond_validity_deg":
         t, angle = _angles_deg(case)
         inside = (t >= window[0] - 1e-9) & (t <= window[1] + 1e-9)
-        return (float(np.max(angle[inside])) - sheet.constant("validity_angle_deg") if inside.any() else None), {}, None
+        return (float(np.max(angle[inside])) - sheet.constant("validity_angle_deg") if inside.any() else None), None
     if spec.quantity == "settling_time_1pct_s":
-        return _settling_1pct(case, window, rules), {}, None
+        return _settling_1pct(case, window, rules), None
     metrics = _metrics(case, window, rules)
     if spec.quantity == "chatter_half_pp_pct":
         pp = metrics.get("chatter_pp_pct")
-        return (None if pp is None else pp / 2.0), {}, metrics
-    if spec.quantity not in metrics:
-        raise KeyError(spec.quantity)
-    return metrics[spec.quantity], {}, metrics
+        return (None if pp is None else pp / 2.0), metrics
+    return metrics[spec.quantity], metrics
 
 
 def grade_case(case: Case, sheet: Sheet) -> list[SpecVerdict]:
@@ -259,12 +265,12 @@ def grade_case(case: Case, sheet: Sheet) -> list[SpecVerdict]:
     gone = departure_from_model(case, sheet)
     stop_s = None if not case.stop else float(case.stop["time_s"])
     category = sheet.category(case.point_name)
+    end_of_run = float(case.data["time_s"].iloc[-1]) if len(case.data) else 0.0
     verdicts = []
     for spec in specs:
         window = window_of(spec, sheet, case, specs)
         if window is None:  # the validity over the other specs' windows, and none of them applies: nothing to say
             continue
-        end_of_run = float(case.data["time_s"].iloc[-1]) if len(case.data) else 0.0
         validity = spec.quantity == "angle_beyond_validity_deg"
         if gone is not None and gone[0] <= window[1] + 1e-9 and not validity:
             verdicts.append(not_graded(spec, f"left the model's validity at {gone[0]:.2f} s (by up to {gone[1]:.3g} deg "
@@ -286,7 +292,7 @@ def grade_case(case: Case, sheet: Sheet) -> list[SpecVerdict]:
 def _graded(spec: Spec, sheet: Sheet, case: Case, window, rules: ResponseRules, category: str) -> SpecVerdict:
     altitude = case.point.altitude_ft
     if spec.quantity in LOES_QUANTITIES:
-        fits = _loes(case, sheet)
+        fits = equivalent_systems(case, sheet)
         if fits.get("invalid"):
             return not_graded(spec, fits["invalid"], fits.get(spec.quantity))
         floors = {name: fits.get(name) for name in ("loes_omega_rad_s", "n_alpha_g_rad")}
@@ -300,12 +306,11 @@ def _graded(spec: Spec, sheet: Sheet, case: Case, window, rules: ResponseRules, 
                                         f"1/T_theta2 {1.0 / free['loes_t_theta2_s']:.3g} rad/s): the level rests on "
                                         f"the assumed zero; {BANDWIDTH_TAKES_OVER}", held.value)
         return held
-    value, floors, metrics = _quantity(spec, sheet, case, window, rules)
-    return judge_metric(spec, sheet, value, metrics, category, altitude, floors)
+    value, metrics = _quantity(spec, sheet, case, window, rules)
+    return judge_metric(spec, sheet, value, metrics, category, altitude)
 
 
-def judge_metric(spec: Spec, sheet: Sheet, value, metrics: dict | None, category: str, altitude_ft=None,
-                 floors: dict | None = None) -> SpecVerdict:
+def judge_metric(spec: Spec, sheet: Sheet, value, metrics: dict | None, category: str, altitude_ft=None) -> SpecVerdict:
     """``spec``'s verdict on a time-domain figure ``value`` of a response whose metrics are ``metrics``: what the
     spec requires of the response first (a steady state, its chatter within the limit), a figure its response does
     not have by the spec's ``undefined`` rule, then the judge."""
@@ -317,7 +322,7 @@ def judge_metric(spec: Spec, sheet: Sheet, value, metrics: dict | None, category
             return SpecVerdict(spec.id, "pass", 1.0, "", None)
     if value is None and spec.quantity in UNDEFINED_WORDS:
         return failed(spec, sheet, UNDEFINED_WORDS[spec.quantity])
-    verdict = judge(spec, sheet, value, category, altitude_ft, floors)
+    verdict = judge(spec, sheet, value, category, altitude_ft)
     if "chatter within the limit" in spec.requires and metrics is not None and verdict.graded:
         return _with_chatter(spec, sheet, verdict, metrics, category, altitude_ft)
     return verdict
@@ -329,12 +334,6 @@ def window_metrics(case: Case, sheet: Sheet, spec_id: str) -> dict:
     spec = sheet.specs[spec_id]
     window = window_of(spec, sheet, case, list(sheet.specs.values()))
     return _metrics(case, window, ResponseRules.of(sheet))
-
-
-def equivalent_systems(case: Case, sheet: Sheet) -> dict:
-    """The case's equivalent-system fits (``_loes``): the held-zero and free short-period fits of a q-step, the roll
-    mode of a p-step, the Dutch roll of an r-step; ``invalid``: why they grade nothing ("" when they do)."""
-    return _loes(case, sheet)
 
 
 def _no_steady_state(metrics: dict) -> str:

@@ -5,8 +5,9 @@ The design margin is + inside the Level 1 region (or the limit) and - outside, n
 - a limit: (limit - value) / scale for an upper limit, (value - limit) / scale for a lower one, scale the spec's
   ``scale`` or |limit|;
 - Levels 1-3: 0 on the Level 1/2 boundary and -1 on the Level 2/3 boundary, linear in the value between (the
-  distance from the Level 1 boundary over the distance between the Level 1 and Level 2 boundaries; where those
-  coincide, over the Level 1 boundary itself, or over the Level 1 band's width for a band);
+  distance from the Level 1 boundary over the distance between the Level 1 and Level 2 boundaries); past an edge
+  that Level 2 shares with Level 1, -1 and down from there (-2 where Level 3 shares it too), over the Level 1
+  boundary itself, or over the Level 1 band's width for a band (``_side_margin``);
 - a band: the nearer edge's margin; a floor (CAP's on omega_sp and n/alpha) adds its own margin, the smallest rules;
 - a failure with no figure to measure (no steady state, the metric undefined, a stop inside the window) takes the
   sheet's ``worst_margin``.
@@ -146,12 +147,11 @@ def level_array(spec: Spec, value, category: str, floor_values: dict | None = No
     return level
 
 
-def _side_margin(inside: float, edges: tuple[float, float, float], scale: float) -> float:
-    """One side's margin: ``inside`` the signed distance inside the Level 1 edge; ``edges`` the Level 1, 2 and 3
-    edges on that side, measured the same way (how far each lies outside Level 1's). Linear through 0 at the
-    Level 1 edge and -1 at the Level 2 edge; past an edge that Level 2 (and 3) share with Level 1, the value is
-    already past the Level 2/3 (and the Level 3) boundary: -1 (-2) and down from there."""
-    _, second, third = edges
+def _side_margin(inside: float, second: float, third: float, scale: float) -> float:
+    """One side's margin: ``inside`` the signed distance inside the Level 1 edge; ``second``, ``third`` how far the
+    Level 2 and 3 edges on that side lie outside Level 1's. Linear through 0 at the Level 1 edge and -1 at the Level
+    2 edge; past an edge that Level 2 (and 3) share with Level 1, the value is already past the Level 2/3 (and the
+    Level 3) boundary: -1 (-2) and down from there, over ``scale``."""
     if inside >= 0 or second > 0:
         return inside / (second if second > 0 else scale)
     shared = 2 if third <= 0 else 1
@@ -163,13 +163,13 @@ def _level_margin(spec: Spec, value: float, bounds: dict) -> float:
     if spec.sense == "band":
         (low1, high1), (low2, high2), (low3, high3) = first, second, third
         width = high1 - low1 if math.isfinite(high1 - low1) and high1 > low1 else 1.0
-        below = _side_margin(value - low1, (0.0, low1 - low2, low1 - low3), abs(low1) or width)
-        above = _side_margin(high1 - value, (0.0, high2 - high1, high3 - high1), width)
+        below = _side_margin(value - low1, low1 - low2, low1 - low3, abs(low1) or width)
+        above = _side_margin(high1 - value, high2 - high1, high3 - high1, width)
         return min(below, above)
     if spec.sense == "lower":
-        return _side_margin(value - first, (0.0, first - second, first - third), abs(first) or 1.0)
+        return _side_margin(value - first, first - second, first - third, abs(first) or 1.0)
     measured = abs(value) if spec.sense == "abs-upper" else value
-    return _side_margin(first - measured, (0.0, second - first, third - first), abs(first) or 1.0)
+    return _side_margin(first - measured, second - first, third - first, abs(first) or 1.0)
 
 
 def _judge_levels(spec: Spec, value: float, bounds: dict, floors: dict, floor_values: dict,
