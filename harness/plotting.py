@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +99,15 @@ def _run_title(path: Path) -> str:
             f"{backend.get('name', '?')}, {turbulence}")
 
 
+def _ends_with_line_end(path: Path) -> bool:
+    with open(path, "rb") as handle:
+        handle.seek(0, os.SEEK_END)
+        if handle.tell() == 0:
+            return True  # empty: refused by the reader, in its own words
+        handle.seek(-1, os.SEEK_END)
+        return handle.read(1) in (b"\n", b"\r")
+
+
 def plot_overlay(paths: list[Path], signals: tuple[str, ...], out: Path, strict: bool) -> Path:
     """Runs overlaid, one panel per signal in the units a person reads, one line per run (named by its file),
     each signal's command dashed where the run holds it; titled with what the runs were (the JSON ``run`` wrote
@@ -113,6 +123,8 @@ def plot_overlay(paths: list[Path], signals: tuple[str, ...], out: Path, strict:
             runs[path] = pd.read_csv(path)
         except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
             raise HarnessError(f"Cannot read run file {path}: {exc}.") from None
+        if not _ends_with_line_end(path):  # a last line cut inside a number reads as a shorter number
+            raise HarnessError(f"Run file {path} ends inside its last line (cut off); give a CSV that run wrote whole.")
         if "time_s" not in runs[path]:
             raise HarnessError(f"Run file {path} has no time_s column; give a CSV that run wrote.")
     for signal in signals:

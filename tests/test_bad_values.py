@@ -32,6 +32,24 @@ def test_a_bad_value_is_one_sentence_and_exit_2(capsys, tmp_path, arguments, say
     assert says in error and error.count("\n") == 1 and "Traceback" not in error
 
 
+@pytest.mark.parametrize("arguments", [
+    ["clear", "--controller", "ndi-pi", "--budget", "\uff12\uff10\uff10"], ["clear", "--controller", "ndi-pi", "--budget", "1_000"],
+    ["linear", "--altitude-ft", "20000", "--mach", "0.\uff18"], ["linear", "--mach", "0.8", "--altitude-ft", "20_000"],
+    ["run", "--duration-s", "1_0"], ["run", "--seed", "\uff11"], ["crosscheck", "--duration-s", "\uff15"],
+    ["assess", "--substeps", "1_0"], ["run", "--dt-s", "nan"],
+    *[[command, "--controller", "ndi-pi", "--time-limit-s", limit] for command in ("margins", "tune", "clear", "crosscheck", "run")
+      for limit in ("nan", "-1", "0", "inf", "-4.5")],
+], ids=" ".join)
+def test_a_number_is_ascii_decimal_and_a_limit_above_zero(capsys, arguments):
+    """Every command's numbers go through one parser (harness.cli.numbers): what Python's float and int read
+    beyond ASCII decimal notation is refused, in argparse's one sentence naming the option and the value."""
+    with pytest.raises(SystemExit) as ended:
+        main(arguments)
+    assert ended.value.code == 2
+    error = capsys.readouterr().err
+    assert f"argument {arguments[-2]}: '{arguments[-1]}' is not" in error and error.count("\n") == 1
+
+
 def test_a_sweep_spec_nested_past_reason_is_refused(tmp_path, capsys):
     spec = tmp_path / "deep.toml"
     spec.write_text('[sweep]\nname = "x"\nseed = ' + "[" * 4000 + "]" * 4000 + "\n")
@@ -41,7 +59,8 @@ def test_a_sweep_spec_nested_past_reason_is_refused(tmp_path, capsys):
 
 @pytest.mark.parametrize(("text", "says"), [("time_s,q_rad_s\n", "holds 0 sample(s)"),
                                             ("time_s,q_rad_s\n0,0\n0.01,abc\n", "no number in q_rad_s at data row 2"),
-                                            ("time_s,q_rad_s\n0,0\n0.01,0.1\n0.02,", "no number in q_rad_s at data row 3")])
+                                            ("time_s,q_rad_s\n0,0\n0.01,0.1\n0.02,\n", "no number in q_rad_s at data row 3"),
+                                            ("time_s,q_rad_s\n0,0\n0.01,0.012", "ends inside its last line")])
 def test_plot_refuses_a_run_it_cannot_draw(tmp_path, capsys, text, says):
     run = tmp_path / "run.csv"
     run.write_text(text)

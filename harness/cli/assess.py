@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from harness.cli.numbers import decimal, integer
 from harness.cli.common import (
     add_params_options, add_specs_option, check_seed, controller_params, progress_bar, sheets_of,
 )
@@ -95,11 +96,11 @@ def add_parsers(sub) -> None:
                         help="grade an outside controller (installed name, module:Class or file.py:Class) at the "
                              "four points beside the thesis's best, adaptive P-SMC (repeatable)")
     assess.add_argument("--out", default="assessment", help="report folder (default ./assessment)")
-    assess.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
-    assess.add_argument("--substeps", type=int, default=1, metavar="N",
+    assess.add_argument("--dt-s", type=decimal, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    assess.add_argument("--substeps", type=integer, default=1, metavar="N",
                         help="the native plant's RK4 steps per step, the controllers still sampling at --dt-s "
                              "(default 1; for checking that a verdict does not move with the plant's integration)")
-    assess.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
+    assess.add_argument("--seed", type=integer, default=0, help="turbulence seed (default 0)")
     assess.add_argument("--equations", default=DEFAULT_EQUATIONS, choices=EQUATION_VARIANTS,
                         help=f"the native plant's equations (default {DEFAULT_EQUATIONS}; thesis: (6.21)-(6.22) as "
                              "printed); with --backend jsbsim, those of the native comparison")

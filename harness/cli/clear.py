@@ -7,6 +7,7 @@ import json
 import time
 from pathlib import Path
 
+from harness.cli.numbers import integer
 from harness.cli.common import add_params_options, add_specs_option, add_time_limit_option, check_seed
 from harness.console import say
 from harness.errors import HarnessError
@@ -261,14 +262,14 @@ def add_parsers(sub) -> None:
                        help="derivatives scaled within +-FRACTION, e.g. Mq=0.2,Mde=0.2 (default: none)")
     clear.add_argument("--turbulence", default="none", help="none (default) or moderate: the seed is searched too")
     clear.add_argument("--scenario", default="q-step", help="the step flown: q-step (default), p-step or r-step")
-    clear.add_argument("--budget", type=int, default=200,
+    clear.add_argument("--budget", type=integer, default=200,
                        help="closed-loop runs, never exceeded, the worst cases flown again included (default 200); "
                             "one too small for the criteria is refused with the smallest that works")
-    clear.add_argument("--seed", type=int, default=0, help="the search's seed (default 0)")
+    clear.add_argument("--seed", type=integer, default=0, help="the search's seed (default 0)")
     clear.add_argument("--compare-monte-carlo", action="store_true",
                        help="also spend the same runs again on a Latin hypercube and report its worst margins "
                             "(outside the budget)")
-    clear.add_argument("--workers", type=int, default=None,
+    clear.add_argument("--workers", type=integer, default=None,
                        help="cores a generation is dealt over, one lockstep batch each (default: all); with "
                             "--scheduler local, the LocalCluster's workers")
     clear.add_argument("--scheduler", default=None, metavar="ADDRESS|local",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 
 
+from harness.cli.numbers import decimal, positive
 from harness.errors import HarnessError
 
 
@@ -26,8 +27,8 @@ def parse_assignments(items: list[str], option: str) -> dict[str, str]:
 
 def add_point_options(parser: argparse.ArgumentParser, default: str | None) -> None:
     parser.add_argument("--point", help=f"named flight point (see 'points'){f'; default {default}' if default else ''}")
-    parser.add_argument("--mach", type=float, help="Mach number of a point inside the data envelope")
-    parser.add_argument("--altitude-ft", type=float, help="altitude (ft) of a point given by --mach")
+    parser.add_argument("--mach", type=decimal, help="Mach number of a point inside the data envelope")
+    parser.add_argument("--altitude-ft", type=decimal, help="altitude (ft) of a point given by --mach")
     parser.set_defaults(default_point=default)
 
 
@@ -92,7 +93,7 @@ def add_time_limit_option(parser) -> None:
     loading) may take before its process is stopped."""
     from harness.containment import CASE_TIME_LIMIT_S
 
-    parser.add_argument("--time-limit-s", type=float, default=CASE_TIME_LIMIT_S,
+    parser.add_argument("--time-limit-s", type=positive, default=CASE_TIME_LIMIT_S,
                         help="with an outside controller: the wall time it may take to load or to fly a case before "
                              f"the command stops it (default {CASE_TIME_LIMIT_S:g})")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from harness.cli.numbers import decimal
 from harness.cli.common import add_time_limit_option
 from harness.outputs import json_safe
 from harness.console import say
@@ -85,8 +86,8 @@ def add_parsers(sub) -> None:
     check.add_argument("--controller", default=None,
                        help="controller of every case (default: none, open loop, for the doublets, then do-smc-p "
                             "with q-step and ndi-lateral-p with p-step)")
-    check.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
-    check.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step of both (default {DEFAULT_DT_S} s)")
+    check.add_argument("--duration-s", type=decimal, default=None, help="run length (default: the scenario's)")
+    check.add_argument("--dt-s", type=decimal, default=DEFAULT_DT_S, help=f"fixed step of both (default {DEFAULT_DT_S} s)")
     check.add_argument("--aircraft-root", default=None, metavar="DIR", help="JSBSim root (default: the packaged one)")
     check.add_argument("--out", default="crosscheck", help="folder for the CSV and difference plots (default ./crosscheck)")
     check.add_argument("--json", action="store_true", help='print one JSON object {"pass": .., "cases": [..]}')

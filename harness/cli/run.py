@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
+from harness.cli.numbers import decimal, positive, integer
 from harness.cli.common import (
     add_params_options, add_point_options, add_specs_option, check_backend_name, check_seed, controller_params,
     make_backend, parse_assignments, resolve_point, sheets_of,
@@ -51,9 +51,6 @@ def cmd_run(args) -> int:
     scenario_name = args.scenario or getattr(controller, "scenario", "elevator-doublet")  # the law's own command
     scenario = scenario_by_name(scenario_name, parse_assignments(args.scenario_param, "--scenario-param"))
     check_seed(args.seed)
-    if not (math.isfinite(args.time_limit_s) and args.time_limit_s > 0):
-        raise HarnessError(f"--time-limit-s {args.time_limit_s:g} is not accepted; give a finite number of seconds "
-                           "above 0.")
     backend = make_backend(args)
     run = functools.partial(simulate, backend, controller, scenario, [point], args.duration_s,
                             seed=args.seed if args.turbulence else None, time_limit_s=args.time_limit_s)
@@ -184,8 +181,8 @@ def add_parsers(sub) -> None:
                      help=f"one of {', '.join(SCENARIOS)} (default: the controller's command: q-step for a pitch law, "
                           "p-step for a lateral one, elevator-doublet open loop)")
     add_point_options(run, "cruise")
-    run.add_argument("--duration-s", type=float, default=None, help="run length (default: the scenario's)")
-    run.add_argument("--dt-s", type=float, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
+    run.add_argument("--duration-s", type=decimal, default=None, help="run length (default: the scenario's)")
+    run.add_argument("--dt-s", type=decimal, default=DEFAULT_DT_S, help=f"fixed step (default {DEFAULT_DT_S} s)")
     add_params_options(run)
     add_specs_option(run)
     run.add_argument("--scenario-param", action="append", default=[], metavar="NAME=VALUE",
@@ -197,11 +194,11 @@ def add_parsers(sub) -> None:
                      help="native only: rudder actuator numerator, thesis 12.6 s^2 or Ferreres 2.6 s^2 (default thesis)")
     run.add_argument("--aircraft-root", default=None, metavar="DIR",
                      help="jsbsim only: a JSBSim root holding aircraft/b747/b747.xml (default: the packaged one)")
-    run.add_argument("--time-limit-s", type=float, default=600.0,
+    run.add_argument("--time-limit-s", type=positive, default=600.0,
                      help="wall-time limit of the run; a controller that blocks stops as 'timeout' (default 600)")
     run.add_argument("--turbulence", default=None, metavar="SEVERITY",
                      help="moderate: Dryden turbulence of MIL-F-8785C (native) or JSBSim's own (jsbsim)")
-    run.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
+    run.add_argument("--seed", type=integer, default=0, help="turbulence seed (default 0)")
     run.add_argument("--out", default="runs", help="output folder (default ./runs)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG plot")
     run.add_argument("--json", action="store_true", help="print one JSON object (status, metrics, csv, ...)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from harness.cli.numbers import integer
 from harness.errors import HarnessError
 from harness.console import say
 from harness.outputs import CSV_FLOAT_FORMAT, whole
@@ -47,7 +48,7 @@ def add_parsers(sub) -> None:
     sweep = sub.add_parser("sweep", help="envelope sweeps and Monte Carlo from a TOML spec, resumable")
     sweep.add_argument("spec", help="the sweep specification (TOML)")
     sweep.add_argument("--out", default=None, help="result store folder (default ./sweep-NAME)")
-    sweep.add_argument("--workers", type=int, default=None, help="worker processes (default: the number of cores)")
+    sweep.add_argument("--workers", type=integer, default=None, help="worker processes (default: the number of cores)")
     sweep.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                        help="run on a Dask cluster: a scheduler address, or local for a LocalCluster")
     sweep.add_argument("--resume", action="store_true",

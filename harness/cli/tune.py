@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from harness.cli.numbers import integer
 from harness.cli.common import add_specs_option, add_time_limit_option, check_seed
 from harness.console import say
 from harness.errors import HarnessError
@@ -279,15 +280,15 @@ def add_parsers(sub) -> None:
     tune.add_argument("--points", default="climb,cruise,descent,approach", help="points, comma-separated (default: "
                       "the four of Table 7.3)")
     tune.add_argument("--scenario", default="q-step", help="the command flown (default q-step)")
-    tune.add_argument("--budget", type=int, default=200, help="designs to evaluate (default 200)")
-    tune.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
-    tune.add_argument("--samples", type=int, default=0, help="robust design: uncertainty samples per point (default 0)")
+    tune.add_argument("--budget", type=integer, default=200, help="designs to evaluate (default 200)")
+    tune.add_argument("--seed", type=integer, default=0, help="the optimiser's seed (default 0)")
+    tune.add_argument("--samples", type=integer, default=0, help="robust design: uncertainty samples per point (default 0)")
     tune.add_argument("--derivatives", default=None, metavar="NAME=FRACTION,...",
                       help="derivatives scaled within +-FRACTION in those samples, e.g. Mde=0.2,Mq=0.2")
     tune.add_argument("--scheduler", default=None, metavar="ADDRESS|local",
                       help="evaluate each generation on a Dask cluster, one batch per worker: a scheduler address, "
                            "or local for a LocalCluster (as sweeps do; the same designs and costs as without)")
-    tune.add_argument("--workers", type=int, default=None, help="with --scheduler local: its workers (default: the cores)")
+    tune.add_argument("--workers", type=integer, default=None, help="with --scheduler local: its workers (default: the cores)")
     tune.add_argument("--out", default=None, metavar="DIR",
                       help="write history.csv, history.png and best_params.toml (the best gains, as --params FILE "
                            "reads them) into DIR")
