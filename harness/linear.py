@@ -9,6 +9,7 @@ aileron and rudder (rad). Actuators are not included.
 
 from __future__ import annotations
 
+import glob
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from harness.plant.equations import (
     ALTITUDE, DEFAULT_EQUATIONS, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W, ReferenceArrays, state_rates,
 )
 from harness.flight_points import FlightPoint, reference_condition
-from harness.outputs import whole
+from harness.outputs import output_set, whole
 
 if TYPE_CHECKING:
     import control
@@ -138,19 +139,19 @@ def export_models(models: dict[str, LinearModel], out: Path, fmt: str) -> list[P
     python-control users: ``csv``, one file per matrix with the state and input names as headers
     (``longitudinal_A.csv`` ...), or ``mat``, one ``linear_models.mat`` holding ``longitudinal_A`` ... and the
     names. Returns the files written."""
-    import scipy.io
-
-    from harness.errors import HarnessError
-
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
     matrices = {}
     for name, model in models.items():
         n, m = len(model.states), len(model.inputs)
         matrices[name] = {"A": (model.a, model.states), "B": (model.b, model.inputs),
                           "C": (np.eye(n), model.states), "D": (np.zeros((n, m)), model.inputs)}
+    # one set: a csv export replaces an earlier mat one and the other way round
+    with output_set(out, ("linear_models.mat", *(f"{glob.escape(name)}_[ABCD].csv" for name in models))):
+        return _write_matrices(models, matrices, out, fmt)
+
+
+def _write_matrices(models: dict[str, LinearModel], matrices: dict, out: Path, fmt: str) -> list[Path]:
+    import scipy.io
+
     written = []
     if fmt == "mat":
         content = {f"{name}_{key}": value for name, parts in matrices.items() for key, (value, _) in parts.items()}

@@ -3,6 +3,7 @@ its Bode and Nichols plots (the nonlinear margins are harness.assess.margins')."
 
 from __future__ import annotations
 
+import glob
 import math
 
 import numpy as np
@@ -40,28 +41,26 @@ def loop_figures(loop, out, stem: str, margins: dict) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from harness.errors import HarnessError
+    from harness.outputs import file_stem, output_set
 
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
-    written = []
-    for kind in ("bode", "nichols"):
-        plt.figure(figsize=(8.0, 6.0))
-        if kind == "bode":
-            control.bode_plot(loop, np.logspace(-3, 2.5, 600), dB=True, deg=True)
-        else:
-            control.nichols_plot(loop, np.logspace(-3, 2.5, 600))
-        figure = plt.gcf()
-        gm, pm, wc = margins["gain_margin_db"]["upper"], margins["phase_margin_deg"], margins["crossover_rad_s"]
-        figure.suptitle(f"L(s) of {stem.replace('_', ' ')}, broken at the actuator input\n"
-                        f"gain margin {'-' if gm is None else f'{gm:+.3g} dB'}, phase margin "
-                        f"{'-' if pm is None else f'{pm:.3g} deg'} at {'-' if wc is None else f'{wc:.3g} rad/s'} "
-                        "(the highest gain crossover)", fontsize="medium")
-        for axis in figure.axes:
-            axis.set_title("")
-        path = out / f"{stem}_{kind}.png"
-        save_figure(figure, path, dpi=150)
-        written.append(path)
-    return written
+    stem = file_stem(stem)
+    with output_set(out, (f"{glob.escape(stem)}_bode.png", f"{glob.escape(stem)}_nichols.png")):
+        return [_loop_figure(loop, out, stem, margins, kind, plt, control) for kind in ("bode", "nichols")]
+
+
+def _loop_figure(loop, out, stem: str, margins: dict, kind: str, plt, control):
+    plt.figure(figsize=(8.0, 6.0))
+    if kind == "bode":
+        control.bode_plot(loop, np.logspace(-3, 2.5, 600), dB=True, deg=True)
+    else:
+        control.nichols_plot(loop, np.logspace(-3, 2.5, 600))
+    figure = plt.gcf()
+    gm, pm, wc = margins["gain_margin_db"]["upper"], margins["phase_margin_deg"], margins["crossover_rad_s"]
+    figure.suptitle(f"L(s) of {stem.replace('_', ' ')}, broken at the actuator input\n"
+                    f"gain margin {'-' if gm is None else f'{gm:+.3g} dB'}, phase margin "
+                    f"{'-' if pm is None else f'{pm:.3g} deg'} at {'-' if wc is None else f'{wc:.3g} rad/s'} "
+                    "(the highest gain crossover)", fontsize="medium")
+    for axis in figure.axes:
+        axis.set_title("")
+    path = out / f"{stem}_{kind}.png"
+    return save_figure(figure, path, dpi=150)

@@ -11,7 +11,7 @@ from harness.cli.numbers import integer
 from harness.cli.common import add_params_options, add_specs_option, add_time_limit_option, check_seed
 from harness.console import say
 from harness.errors import HarnessError
-from harness.outputs import CSV_FLOAT_FORMAT, json_safe, whole
+from harness.outputs import CSV_FLOAT_FORMAT, json_safe, output_set, whole
 from harness.units import parse_number
 
 MAX_BUDGET = 100_000
@@ -110,25 +110,27 @@ def _clear(args, criteria, space, sheets, params) -> int:
     carlo = monte_carlo(law, space, scenario, step_runs, args.seed, margin_cases, criteria,
                         sheets) if args.compare_monte_carlo else None
     out = Path(args.out)
-    rows, files, reproduced_runs = [], {}, 0
-    for criterion in criteria:
-        record = worst(records, criterion.name)
-        carlo_worst = None if carlo is None else worst(carlo, criterion.name)
-        described = criterion.describe(sheets)
-        rows.append({"criterion": criterion.name, "what": described["what"], "limit": described["limit"],
-                     "unit": described["unit"], "sheet": criterion.sheet, "specs": list(criterion.specs),
-                     "worst_margin": None if record is None else record["margins"][criterion.name],
-                     "cleared": None if record is None else record["margins"][criterion.name] >= 0.0,
-                     "worst_case": None if record is None else record["case"],
-                     "found_at_evaluation": found["found_at"][criterion.name],
-                     "not_graded_runs": sum(1 for r in records if criterion.name in r["margins"]
-                                            and r["margins"][criterion.name] is None),
-                     "monte_carlo_worst_margin": None if carlo_worst is None else carlo_worst["margins"][criterion.name]})
-        if record is not None:
-            files[criterion.name] = _write_worst(out, criterion, record, space, scenario, law, sheets)
-            reproduced_runs += files[criterion.name].pop("runs")
-    files["history"] = str(_write_history(out, records))
-    files["map"] = str(_write_map(out, records, [c.name for c in criteria], space))
+    # one set: the worst cases' runs, the history and the map of this clearance, none of an earlier one
+    with output_set(out, CLEARANCE_FILES):
+        rows, files, reproduced_runs = [], {}, 0
+        for criterion in criteria:
+            record = worst(records, criterion.name)
+            carlo_worst = None if carlo is None else worst(carlo, criterion.name)
+            described = criterion.describe(sheets)
+            rows.append({"criterion": criterion.name, "what": described["what"], "limit": described["limit"],
+                         "unit": described["unit"], "sheet": criterion.sheet, "specs": list(criterion.specs),
+                         "worst_margin": None if record is None else record["margins"][criterion.name],
+                         "cleared": None if record is None else record["margins"][criterion.name] >= 0.0,
+                         "worst_case": None if record is None else record["case"],
+                         "found_at_evaluation": found["found_at"][criterion.name],
+                         "not_graded_runs": sum(1 for r in records if criterion.name in r["margins"]
+                                                and r["margins"][criterion.name] is None),
+                         "monte_carlo_worst_margin": None if carlo_worst is None else carlo_worst["margins"][criterion.name]})
+            if record is not None:
+                files[criterion.name] = _write_worst(out, criterion, record, space, scenario, law, sheets)
+                reproduced_runs += files[criterion.name].pop("runs")
+        files["history"] = str(_write_history(out, records))
+        files["map"] = str(_write_map(out, records, [c.name for c in criteria], space))
     report = {"controller": args.controller, "scenario": args.scenario, "budget": args.budget,
               "evaluations": found["runs"] + reproduced_runs, "search_runs": found["runs"],
               "reproduction_runs": reproduced_runs, "seed": args.seed, "sheet": args.sheet, "params": params,
@@ -156,6 +158,10 @@ def _clear(args, criteria, space, sheets, params) -> int:
             + (f" ({row['not_graded_runs']} runs not graded on it)" if row["not_graded_runs"] else ""))
     say(f"  the worst cases' runs, the search history and the map are in {out}")
     return 0
+
+
+# the files of a clearance (harness.outputs.output_set): an earlier clearance's that this one does not write go
+CLEARANCE_FILES = ("worst_*.csv", "worst_*.json", "worst_*.png", "history.csv", "map.png")
 
 
 class _Law:

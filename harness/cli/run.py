@@ -13,7 +13,7 @@ from harness.cli.common import (
     add_params_options, add_point_options, add_specs_option, check_backend_name, check_seed, controller_params,
     make_backend, parse_assignments, resolve_point, sheets_of,
 )
-from harness.outputs import json_safe
+from harness.outputs import file_stem, json_safe
 from harness.errors import HarnessError
 from harness.console import say
 
@@ -68,7 +68,8 @@ def cmd_run(args) -> int:
 
     verdicts = run_verdicts(result, scenario, point, sheets)
     graded = {"verdicts": verdicts, "specs_file": str(Path(args.specs).resolve()) if args.specs else None}
-    summary = write_run(result, Path(args.out), f"{point.label}_{scenario.name}_{controller.name}_{backend.name}",
+    stem = file_stem(f"{point.label}_{scenario.name}_{controller.name}_{backend.name}")
+    summary = write_run(result, Path(args.out), stem,
                         plot=not args.no_plot, extra=graded)
     csv_path = summary["csv"]
     if args.json:

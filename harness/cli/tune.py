@@ -10,11 +10,13 @@ from harness.cli.numbers import integer
 from harness.cli.common import add_specs_option, add_time_limit_option, check_seed
 from harness.console import say
 from harness.errors import HarnessError
-from harness.outputs import CSV_FLOAT_FORMAT, json_safe, whole
+from harness.outputs import CSV_FLOAT_FORMAT, json_safe, output_set, whole
 from harness.units import parse_number
 
 MAX_TUNE_SAMPLES = 1000  # uncertainty samples per point: each design flies points x samples cases
 
+
+TUNING_FILES = ("history.csv", "history.png", "best_params.toml")  # what tune --out writes, one set
 
 def cmd_tune(args) -> int:
     import time
@@ -113,9 +115,10 @@ def cmd_tune(args) -> int:
               "design_margin": _design_margin(confirmed, hard), "on_bound": on_bound, "margins_in_cost": args.margins,
               "wall_time_s": time.perf_counter() - start}
     if args.out:
-        _write_history(Path(args.out), result.history)
-        _write_params(Path(args.out), args.controller, {**fixed, **result.best}, report)
-        report["files"] = [str(Path(args.out) / name) for name in ("history.csv", "history.png", "best_params.toml")]
+        with output_set(Path(args.out), TUNING_FILES):  # one set: the history and its plot of one tuning
+            _write_history(Path(args.out), result.history)
+            _write_params(Path(args.out), args.controller, {**fixed, **result.best}, report)
+        report["files"] = [str(Path(args.out) / name) for name in TUNING_FILES]
     if args.json:
         say(json.dumps(json_safe(report), indent=2))
         return 0

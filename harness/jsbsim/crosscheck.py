@@ -13,18 +13,18 @@ absolute difference against the floor instead: a percentage of nearly nothing me
 
 from __future__ import annotations
 
+import glob
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from harness.errors import HarnessError
 from harness.flight_points import THESIS_POINTS, FlightPoint
 from harness.results import Result
 from harness.units import readable_unit
 from harness import progress
-from harness.outputs import CSV_FLOAT_FORMAT, whole
+from harness.outputs import CSV_FLOAT_FORMAT, file_stem, output_set, whole
 from harness.plotting import save_figure
 
 
@@ -179,10 +179,12 @@ def write_cases(cases: list[dict], runs: dict, out: Path, stem: str, figure_name
     named ``figure_name(case)`` (default: stem, point, scenario and controller); the CSV's path."""
     import pandas as pd
 
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise HarnessError(f"Cannot create output folder {out}: {exc.strerror}.") from None
+    # one set: the CSV and the plots of this comparison, none of an earlier one of the same stem
+    with output_set(out, (f"{glob.escape(stem)}.csv", f"{glob.escape(stem)}_*.png")):
+        return _write_cases(cases, runs, out, stem, figure_name, pd)
+
+
+def _write_cases(cases: list[dict], runs: dict, out: Path, stem: str, figure_name, pd) -> Path:
     rows = [{"point": c["point"], "scenario": c["scenario"], "controller": c["controller"], "signal": name, **v}
             for c in cases for name, v in c["signals"].items()]
     rows += [{"point": c["point"], "scenario": c["scenario"], "controller": c["controller"], "signal": "-",
@@ -196,7 +198,7 @@ def write_cases(cases: list[dict], runs: dict, out: Path, stem: str, figure_name
             continue
         native, jsbsim = runs[(case["point"], case["scenario"], case["controller"])]
         name = (figure_name(case) if figure_name else
-                f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{case['controller']}")
+                f"{stem}_{case['point']}_{Path(case['scenario']).stem}_{file_stem(case['controller'])}")
         plot_comparison(native, jsbsim, case, out / f"{name}.png")
     return csv_path
 
