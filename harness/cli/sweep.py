@@ -7,7 +7,7 @@ from pathlib import Path
 from harness.cli.numbers import integer
 from harness.errors import HarnessError
 from harness.console import say
-from harness.outputs import CSV_FLOAT_FORMAT, whole
+from harness.outputs import CSV_FLOAT_FORMAT, output_set, whole
 
 
 def cmd_sweep(args) -> int:
@@ -33,11 +33,12 @@ def cmd_sweep(args) -> int:
         say(f"\ninterrupted: finished cases are stored in {out}; run the same command to resume", err=True)
         return 130
     table = summary_table(results)
-    with whole(out / "summary.csv") as temporary:
-        table.to_csv(temporary, index=False, float_format=CSV_FLOAT_FORMAT)
-    with whole(out / "worst_cases.csv") as temporary:
-        worst_cases(results).to_csv(temporary, index=False, float_format=CSV_FLOAT_FORMAT)
-    maps = envelope_maps(results, out)
+    with output_set(out, ("summary.csv", "worst_cases.csv", "map_*.png")):  # the summaries of one gathering
+        with whole(out / "summary.csv") as temporary:
+            table.to_csv(temporary, index=False, float_format=CSV_FLOAT_FORMAT)
+        with whole(out / "worst_cases.csv") as temporary:
+            worst_cases(results).to_csv(temporary, index=False, float_format=CSV_FLOAT_FORMAT)
+        maps = envelope_maps(results, out)
     say(markdown_table(table))
     say(f"{len(results)} cases ({int((results['status'] == 'failed').sum())} failed) in {out / 'results.parquet'}; "
           f"summary.csv, worst_cases.csv, {len(maps)} envelope map(s)")
