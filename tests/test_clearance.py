@@ -15,7 +15,8 @@ from harness.scenarios import scenario_by_name
 
 @pytest.mark.slow
 def test_the_sign_smc_is_not_cleared_on_its_error_and_its_worst_case_is_a_case(tmp_path, capsys):
-    assert main(["clear", "--controller", "smc-sign", "--budget", "40", "--seed", "1", "--criteria",
+    """At the documented maximum seed, with two criteria (each searched from its own seed, modulo 2**32)."""
+    assert main(["clear", "--controller", "smc-sign", "--budget", "40", "--seed", "4294967295", "--criteria",
                  "steady_state_error_pct,overshoot_ss_pct", "--out", str(tmp_path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert set(report) >= {"controller", "scenario", "budget", "evaluations", "seed", "space", "criteria", "files"}
