@@ -1,18 +1,19 @@
 """The JSBSim backend: the same B747 (aircraft/b747/b747.xml) behind the same Backend interface.
 
 One FGFDMExec per case and per run (a model is never reloaded into an FDM), ``set_dt`` before the
-model is loaded, JSBSim's console quiet. A user-supplied aircraft root is first loaded in a child
-process, because some malformed files abort the process that loads them; its errors come back as
-one sentence. The state is read through property nodes; the body rates are given relative to the
-level-flight pitch rate q0 of the round Earth (see harness.jsbsim.model), as the aerodynamics see them.
+model is loaded, JSBSim's console quiet: its logger's messages kept for the harness's own sentences
+(``said``), what its C++ writes to file descriptor 1 sent to the null device. An aircraft root is first
+checked as data and loaded in a child process (harness.jsbsim.xml_safety), because some malformed
+files abort the process that loads them; its errors come back as one sentence. The state is read
+through property nodes; the body rates are given relative to the level-flight pitch rate q0 of the
+round Earth (see harness.jsbsim.model), as the aerodynamics see them.
 """
 
 from __future__ import annotations
 
+import collections
 import functools
 import math
-import subprocess
-import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -24,6 +25,7 @@ from harness.backend_interface import BackendBase
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, ReferenceCondition, reference_conditions
 from harness.jsbsim.model import EARTH_RADIUS_FT
+from harness.jsbsim.xml_safety import check_mass_balance, validate_aircraft_root  # noqa: F401 (their old home)
 from harness.jsbsim.properties import (
     N_INTEGRATED, PSI_ROW, READ_EVERY_STEP, THETA_ROW, COMMAND_PROPERTIES, JSBSIM_INTEGRATORS,
     JSBSIM_TURBULENCE,
@@ -34,121 +36,58 @@ from harness.state import LazyState, State, sample_time_s
 
 
 
+class _Kept:
+    """What JSBSim said last (its console messages, kept here instead of printed): ``said()``."""
+
+    records: collections.deque = collections.deque(maxlen=20)
+    logger = None
+
+
+def _keep_messages(jsbsim) -> None:
+    """Route this thread's JSBSim messages (its logger, which prints to Python's stdout by default) to ``_Kept``."""
+    if _Kept.logger is None:
+        class Keep(jsbsim.FGLogger):
+            def __init__(self):
+                super().__init__()
+                self.parts: list[str] = []
+
+            def set_level(self, level):
+                self.parts = []
+
+            def file_location(self, name, line):
+                self.parts.append(f"{name}, line {line}: ")
+
+            def format(self, style):
+                pass
+
+            def message(self, text):
+                self.parts.append(text)
+
+            def flush(self):
+                text = " ".join("".join(self.parts).split())
+                if text:
+                    _Kept.records.append(text)
+                self.parts = []
+
+        _Kept.logger = Keep()
+    if jsbsim.get_logger() is not _Kept.logger:
+        jsbsim.set_logger(_Kept.logger)
+
+
+def said() -> str:
+    """JSBSim's last message, for the harness's own sentence ('' when it said nothing)."""
+    return _Kept.records[-1] if _Kept.records else ""
+
+
 def _quiet_jsbsim():
     import jsbsim
 
     from harness.console import shield_stdout
 
-    shield_stdout()  # JSBSim's console messages (written by its C++ code) never reach the command's output
+    shield_stdout()  # what JSBSim's C++ code writes to file descriptor 1 itself never reaches the command's output
+    _keep_messages(jsbsim)  # nor what its logger prints through Python
     jsbsim.FGJSBBase().debug_lvl = 0
     return jsbsim
-
-
-# Loads and runs the aircraft in a child process. JSBSim's exception text goes to stderr's last line;
-# os._exit skips destroying the FDM, which can abort the process after such an exception.
-_PROBE = """
-import os, sys, jsbsim
-jsbsim.FGJSBBase().debug_lvl = 0
-fdm = jsbsim.FGFDMExec(sys.argv[1])
-try:
-    if not fdm.load_model(sys.argv[2]):
-        os._exit(3)
-    fdm['ic/h-sl-ft'] = 20000.0
-    fdm['ic/u-fps'] = 500.0
-    fdm.run_ic()
-    for _ in range(100):
-        fdm.run()
-    import math
-    if not all(math.isfinite(fdm[name]) for name in ("velocities/u-fps", "velocities/q-rad_sec", "attitude/theta-rad")):
-        os._exit(5)
-except Exception as exc:
-    print(str(exc).strip().splitlines()[-1], file=sys.stderr, flush=True)
-    os._exit(4)
-os._exit(0)
-"""
-
-
-@functools.lru_cache(maxsize=None)
-def _validate(root: str, aircraft_file: str, mtime_ns: int) -> None:
-    done = subprocess.run([sys.executable, "-c", _PROBE, root, AIRCRAFT_NAME], capture_output=True, text=True,
-                          timeout=120)
-    if done.returncode == 0:
-        return
-    if done.returncode == 3:
-        raise HarnessError(f"JSBSim could not load the aircraft file {aircraft_file}.")
-    if done.returncode == 5:
-        raise HarnessError(f"The aircraft of {aircraft_file} flies to non-finite states within a second of its start; "
-                           "its mass properties or aerodynamics are not physical.")
-    if done.returncode < 0:
-        raise HarnessError(f"JSBSim crashed (signal {-done.returncode}) loading the aircraft file {aircraft_file}; "
-                           "the file is malformed.")
-    lines = [line.strip() for line in done.stderr.strip().splitlines() if line.strip()]
-    reason = lines[-1] if lines else f"exit status {done.returncode}"
-    raise HarnessError(f"JSBSim refused the aircraft file {aircraft_file}: {reason}")
-
-
-MAX_AIRCRAFT_FILE_BYTES = 16 * 2**20  # the packaged aircraft's files are under 100 kB
-
-
-def validate_aircraft_root(root: Path) -> Path:
-    """Refuse a root without aircraft/b747/b747.xml, one whose files are not regular files of a bounded size
-    (a FIFO, a link to a device), whose mass properties are not physical, or whose aircraft JSBSim cannot load
-    and fly to finite states."""
-    import stat
-
-    root = Path(root).resolve()
-    aircraft_file = root / "aircraft" / AIRCRAFT_NAME / f"{AIRCRAFT_NAME}.xml"
-    if not aircraft_file.is_file():
-        raise HarnessError(f"No JSBSim aircraft at {aircraft_file}; --aircraft-root must hold "
-                           f"aircraft/{AIRCRAFT_NAME}/{AIRCRAFT_NAME}.xml.")
-    from harness.jsbsim.xml_safety import refuse_entities
-
-    files = sorted(aircraft_file.parent.rglob("*.xml"))
-    for path in files:
-        try:
-            status = path.stat()
-            if not stat.S_ISREG(status.st_mode):
-                raise HarnessError(f"The aircraft file {path} is not a regular file; give files, not devices, "
-                                   "pipes or links to them.")
-            if status.st_size > MAX_AIRCRAFT_FILE_BYTES:
-                raise HarnessError(f"The aircraft file {path} is {status.st_size / 2**20:.0f} MiB; aircraft files "
-                                   f"are at most {MAX_AIRCRAFT_FILE_BYTES // 2**20} MiB.")
-            text = path.read_text(encoding="utf-8", errors="replace")
-        except OSError as exc:
-            raise HarnessError(f"Cannot read the aircraft file {path}: {exc.strerror}.") from None
-        refuse_entities(path, text)
-        if path == aircraft_file:
-            check_mass_balance(path, text)
-    newest = max(p.stat().st_mtime_ns for p in files)
-    _validate(str(root), str(aircraft_file), newest)
-    return root
-
-
-def check_mass_balance(path: Path, text: str) -> None:
-    """Refuse mass properties no aircraft has: an empty weight or a moment of inertia that is not a finite
-    positive number, or principal inertias that break the triangle inequality (Ixx + Iyy >= Izz and its kin)."""
-    import xml.etree.ElementTree as ElementTree
-
-    try:
-        balance = ElementTree.fromstring(text).find("mass_balance")
-    except ElementTree.ParseError as exc:
-        raise HarnessError(f"The aircraft file {path} is not well-formed XML: {exc}.") from None
-    if balance is None:
-        raise HarnessError(f"The aircraft file {path} has no <mass_balance>.")
-    values = {}
-    for name in ("emptywt", "ixx", "iyy", "izz"):
-        element = balance.find(name)
-        try:
-            values[name] = float(element.text)
-        except (AttributeError, TypeError, ValueError):
-            raise HarnessError(f"The aircraft file {path} gives no number for mass_balance/{name}.") from None
-        if not (math.isfinite(values[name]) and values[name] > 0.0):
-            raise HarnessError(f"The aircraft file {path} gives mass_balance/{name} = {element.text.strip()}; "
-                               "give a finite number above 0.")
-    ixx, iyy, izz = values["ixx"], values["iyy"], values["izz"]
-    if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:
-        raise HarnessError(f"The aircraft file {path} gives inertias ixx {ixx:g}, iyy {iyy:g}, izz {izz:g} that no "
-                           "body has (each must be at most the sum of the other two).")
 
 
 def level_flight_pitch_rate(reference: ReferenceCondition) -> float:
@@ -190,10 +129,11 @@ class JSBSimBackend(BackendBase):
         return options
 
     def _new_fdm(self, reference: ReferenceCondition, q0: float, case: int = 0):
+        _keep_messages(self._jsbsim)  # this thread's too
         fdm = self._jsbsim.FGFDMExec(str(self.root))
         fdm.set_dt(self.dt_s)
         if not fdm.load_model(AIRCRAFT_NAME):
-            raise HarnessError(f"JSBSim could not load aircraft '{AIRCRAFT_NAME}' from {self.root}.")
+            raise HarnessError(f"JSBSim could not load aircraft '{AIRCRAFT_NAME}' from {self.root}: {said()}")
         settings = {**JSBSIM_INTEGRATORS, **initial_condition(reference, q0)}
         if self.turbulence_seed is not None:
             settings["atmosphere/randomseed"] = float(self.turbulence_seed + case)
@@ -217,8 +157,8 @@ class JSBSimBackend(BackendBase):
         managers = [fdm.get_property_manager() for fdm in self._fdms]
         # per case, what a step calls, bound once: run, the three command writes and the reads (property nodes'
         # bound methods, which keep their nodes)
-        getters = [[pm.get_node(name).get_double_value for name in READ_EVERY_STEP] for pm in managers]
-        self._calls = [(fdm.run, *(pm.get_node(name).set_double_value for name in COMMAND_PROPERTIES), case_getters)
+        getters = [[self._node(pm, name).get_double_value for name in READ_EVERY_STEP] for pm in managers]
+        self._calls = [(fdm.run, *(self._node(pm, name).set_double_value for name in COMMAND_PROPERTIES), case_getters)
                        for fdm, pm, case_getters in zip(self._fdms, managers, getters)]
         # per case, as plain floats for the per-step arithmetic: U0, W0, q0, theta0
         self._trim = [(r.u_fps, r.w_fps, float(q0), r.theta_rad) for r, q0 in zip(self._references, self._q0)]
@@ -229,6 +169,12 @@ class JSBSimBackend(BackendBase):
         self._frames = [(values, values, values) for values in first]
         self._state = LazyState(functools.partial(self._read, self._frames, [(0.0, 0.0, 0.0)] * len(first), 0))
         return self._state
+
+    def _node(self, manager, name: str):
+        node = manager.get_node(name)
+        if node is None:  # validate_aircraft_root refuses such a file first
+            raise HarnessError(f"The JSBSim aircraft of {self.root} defines no {name}, which the harness reads.")
+        return node
 
     def step(self, commands: Surfaces) -> State:
         n = len(self._calls)

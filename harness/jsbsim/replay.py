@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from harness.state import Surfaces
-from harness.jsbsim.xml_safety import refuse_entities
+from harness.jsbsim.xml_safety import check_script_use, refuse_entities, refuse_non_finite
 from harness import progress
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
@@ -50,10 +50,11 @@ class ReplayController:
 MAX_SCRIPT_DT_S = 0.1
 
 
-def validate_script(script: Path, out_dir: Path) -> None:
-    """Refuse, before JSBSim sees it, a script that is not well-formed XML, declares an entity, asks for a
-    step that is not in (0, 0.1] s (or sets simulation/dt anywhere else), a run longer than an hour, or names an
-    output outside ``out_dir``."""
+def validate_script(script: Path, out_dir: Path, root: Path | None = None) -> None:
+    """Refuse, before JSBSim sees it, a script that is not well-formed XML, declares an entity, gives a nan or an
+    infinity, asks for a step that is not in (0, 0.1] s (or sets simulation/dt anywhere else), a run longer than an
+    hour, or names an output outside ``out_dir``; with ``root``, also one that does not ``<use>`` the root's aircraft
+    from an initialisation file inside it (harness.jsbsim.xml_safety.check_script_use)."""
     import xml.etree.ElementTree as ElementTree
 
     try:
@@ -65,6 +66,7 @@ def validate_script(script: Path, out_dir: Path) -> None:
         tree = ElementTree.fromstring(text)
     except (ElementTree.ParseError, RecursionError) as exc:
         raise HarnessError(f"The script {script} is not well-formed XML: {exc}.") from None
+    refuse_non_finite(script, tree, "script")
     for run in tree.iter("run"):
         try:
             start, end, dt = (float(run.get(name, default)) for name, default in
@@ -81,12 +83,14 @@ def validate_script(script: Path, out_dir: Path) -> None:
         if "simulation/dt" in (element.get("name", ""), (element.text or "").strip()) and element.tag != "run":
             raise HarnessError(f"The script {script} sets simulation/dt in a <{element.tag}>; the step is the "
                                "<run>'s dt alone.")
-    root = out_dir.resolve()
+    folder = out_dir.resolve()
     for output in tree.iter("output"):
         name = output.get("name", "")
-        if name and root not in (root / name).resolve().parents:
+        if name and folder not in (folder / name).resolve().parents:
             raise HarnessError(f"The script {script} writes its output to '{name}', outside the output folder; give a "
                                "plain file name.")
+    if root is not None:
+        check_script_use(script, tree, root)
 
 
 def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
@@ -98,9 +102,9 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
     script = Path(script).resolve()
     if not script.is_file():
         raise HarnessError(f"No script file {script}.")
-    validate_aircraft_root(root)
+    root = validate_aircraft_root(root)
+    validate_script(script, out_dir, root)
     out_dir.mkdir(parents=True, exist_ok=True)
-    validate_script(script, out_dir)
     outcome = run_contained(_run_in_jsbsim, (script, root, out_dir), time_limit_s=MAX_DURATION_S)
     if outcome.failure is not None:
         reason = outcome.failure.split(": ", 1)[-1] if outcome.failure.startswith("HarnessError") else outcome.failure
@@ -117,14 +121,14 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
 
 
 def _run_in_jsbsim(script: Path, root: Path, out_dir: Path) -> None:
-    from harness.jsbsim.backend import _quiet_jsbsim
+    from harness.jsbsim.backend import _quiet_jsbsim, said
 
     jsbsim = _quiet_jsbsim()
     fdm = jsbsim.FGFDMExec(str(root))
     fdm.set_output_path(str(out_dir))
     try:
         if not fdm.load_script(str(script)):
-            raise HarnessError(f"JSBSim could not load the script {script}.")
+            raise HarnessError(f"JSBSim could not load the script {script}: {said() or 'it gave no reason'}")
         fdm.run_ic()
         while fdm.run():
             pass
