@@ -61,7 +61,8 @@ def divert(log_path) -> None:
 
 
 def shield_stdout() -> None:
-    """Keep library code that writes to file descriptor 1 itself (JSBSim's C++ console messages) out of the
+    """Keep library code that writes to file descriptor 1 itself (what JSBSim's C++ prints directly; its
+    logger's messages, which go through Python's ``sys.stdout``, the JSBSim backend takes itself) out of the
     command's output: Python's ``sys.stdout`` moves to a duplicate of the descriptor and the descriptor itself to
     the null device. Nothing when ``sys.stdout`` is not a descriptor (a test's capture) or in a diverted child."""
     try:

@@ -58,7 +58,8 @@ def test_a_pipe_or_a_link_to_a_device_is_not_read(root):
 
 
 def test_what_library_code_writes_to_the_descriptor_never_reaches_the_command_s_output(tmp_path):
-    """JSBSim's C++ writes its console messages to file descriptor 1 itself; once the harness loads JSBSim
+    """JSBSim's C++ writes some console messages to file descriptor 1 itself (its logger's go through Python and
+    are taken by the backend); once the harness loads JSBSim
     (harness.console.shield_stdout) those writes go nowhere while the harness's own output still arrives."""
     code = ("import os\nfrom harness.console import shield_stdout\nprint('before', flush=True)\nshield_stdout()\n"
             "os.write(1, b'Attempt to divide by zero\\n')\nprint('own output')\n")
