@@ -5,8 +5,8 @@ Optimisation-based clearance (GARTEUR FM-AG11; COFCLUO for a civil transport: Va
 Postlethwaite, Control Engineering Practice 15, 2007) looks for the case that violates a criterion most
 instead of gridding the space. Here:
 
-- the space: Mach and altitude over a box of the data envelope, each named derivative scaled within
-  +-FRACTION (the sweeps' uncertainty model), and the turbulence seed when turbulence is on;
+- the space: Mach and altitude over a box of the data envelope, each named quantity of the tables scaled within
+  +-FRACTION (the sweeps' uncertainty model, harness.plant.uncertainty), and the turbulence seed when turbulence is on;
 - the criteria: specs of a specification sheet (harness.specs; by default every spec of the handling sheet the
   step is graded on), or the names clear has always taken (``ALIASES``), each graded exactly as the assessment
   grades it (harness.specs.grade_case) and searched on its design margin (negative: violated): a run that stops
@@ -159,12 +159,16 @@ SMALLEST_POPULATION = 5  # scipy's differential evolution takes no smaller popul
 @dataclass(frozen=True)
 class Space:
     """What the search varies: Mach and altitude within their bounds, each derivative's scale factor within
-    1 +- its fraction, and the turbulence seed when ``turbulence`` is on."""
+    1 +- its fraction (one that would not move the plant refused), and the turbulence seed when ``turbulence`` is on."""
 
     mach: tuple[float, float]
     altitude_ft: tuple[float, float]
     fractions: dict = field(default_factory=dict)
     turbulence: bool = False
+
+    def __post_init__(self):
+        from harness.plant.uncertainty import check_names  # HarnessError: a quantity whose scale moves nothing
+        check_names(self.fractions, "The uncertainty")
 
     def bounds(self) -> list[tuple[float, float]]:
         return [self.mach, self.altitude_ft, *((1.0 - f, 1.0 + f) for f in self.fractions.values()),

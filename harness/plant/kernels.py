@@ -10,7 +10,8 @@ right-hand side Lipschitz but not smooth, so a case that rides a limit converges
 (docs/model.md, "Convergence").
 
 Everything compiled lives in this one file: numba's on-disk cache is keyed on the file of each compiled
-function, so a kernel calling into another file would keep that file's old code after it changed.
+function, so a kernel calling into another file would keep that file's old code after it changed. A cache that
+cannot be read or written costs a recompile, never the run (harness.plant.compile_cache).
 ``NUMBA_DISABLE_JIT=1`` runs the same functions as plain Python.
 """
 
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from harness.plant.aircraft_data import DERIVATIVES
@@ -26,27 +26,20 @@ from harness.plant.atmosphere import (
     _BASE_PRESSURE_PA, _BASE_TEMPERATURE_K, _LAPSE_K_M, _LAYER_BASE_M, GAMMA_AIR, GAS_CONSTANT_J_KG_K,
     SEA_LEVEL_PRESSURE_PSF, SEA_LEVEL_SPEED_OF_SOUND_FPS,
 )
+from harness.plant.compile_cache import kernel, part  # numba's njit, cached (a bad cache costs a recompile)
 from harness.plant.equations import ALTITUDE, N_STATES, P, PHI, PSI, Q, R, THETA, U, V, W
 from harness.state import STATE_INDEX
 from harness.units import EARTH_RADIUS_M, FPS_PER_KT, FT_PER_M, G0_FPS2, G0_M_S2, PA_PER_PSF
-
-
-def kernel(function):
-    """numba's njit, cached on disk (beside this file, or where numba's cache rule puts it: docs/model.md);
-    floating-point errors give inf and NaN as numpy's do (a diverging case is the runner's to stop)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(function)
-
-
-def part(function):
-    """A kernel inlined into the kernels that call it (numba's inlining of its own IR): the small functions of
-    every stage, and what runs once a case a step (a call's arguments cost more than these functions' work)."""
-    return numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(function)
 
 
 # the derivatives in the order of the kernels' coefficient vector (harness.plant.aircraft_data.DERIVATIVES)
 (XU, XW, XDE, ZU, ZW, ZWDOT, ZQ, ZDE, MU, MW, MWDOT, MQ, MDE,
  YBETA, YDA, YDR, LBETA, LP, LR, LDA, LDR, NBETA, NP, NR, NDA, NDR) = range(len(DERIVATIVES))
 N_COEFFICIENTS = len(DERIVATIVES)
+# a case's scales: one a derivative, then its lateral inertia mix (harness.plant.uncertainty): each primed
+# pair (L', N') of the same variable becomes (LL L' + LN N', NL L' + NN N')
+MIX_LL, MIX_LN, MIX_NL, MIX_NN = range(N_COEFFICIENTS, N_COEFFICIENTS + 4)
+N_SCALES = N_COEFFICIENTS + 4
 
 # a case's reference condition and inertia coupling (harness.plant.equations.ReferenceArrays.packed)
 (REF_U0, REF_W0, REF_THETA0, REF_COS0, REF_SIN0, REF_TAN0,
@@ -128,7 +121,7 @@ def interpolate(breakpoints, values, x):
 def look_up(table, mach_bp, altitude_bp, mach, altitude_ft, scales, out):
     """The derivatives at (Mach, altitude) into ``out``: bilinear, clamped at the table's edges, the four
     corners weighted in the order harness.plant.aircraft_data.ScheduleTable.lookup weights them, then
-    times the case's derivative scales."""
+    times the case's derivative scales, and the primed lateral pairs mixed unless the mix is (1, 0, 0, 1)."""
     i, fm = bracket(mach_bp, mach)
     j, fh = bracket(altitude_bp, altitude_ft)
     w00, w10 = (1.0 - fm) * (1.0 - fh), fm * (1.0 - fh)
@@ -136,6 +129,12 @@ def look_up(table, mach_bp, altitude_bp, mach, altitude_ft, scales, out):
     for k in range(out.shape[0]):
         value = ((table[i, j, k] * w00 + table[i + 1, j, k] * w10) + table[i, j + 1, k] * w01) + table[i + 1, j + 1, k] * w11
         out[k] = value * scales[k]
+    if scales[MIX_LN] == 0.0 and scales[MIX_NL] == 0.0 and scales[MIX_LL] == 1.0 and scales[MIX_NN] == 1.0:
+        return  # the tables' inertias
+    for k in range(LBETA, NBETA):  # L' of beta, p, r, da, dr, then N' of the same at k + 5
+        rolling, yawing = out[k], out[k + NBETA - LBETA]
+        out[k] = scales[MIX_LL] * rolling + scales[MIX_LN] * yawing
+        out[k + NBETA - LBETA] = scales[MIX_NL] * rolling + scales[MIX_NN] * yawing
 
 
 @kernel
@@ -347,10 +346,9 @@ def write_state(x, commands, gust, ref, model, time_s, w_dot, nz, out, i):
 
 
 @part
-def _buffers(n_states):
+def _buffers(n):
     """The scratch arrays of one case's evaluation: (coefficients, surfaces) and the five RK4 stages."""
-    work = (np.empty(N_COEFFICIENTS), np.empty(3))
-    return work, (np.empty(n_states), np.empty(n_states), np.empty(n_states), np.empty(n_states), np.empty(n_states))
+    return (np.empty(N_COEFFICIENTS), np.empty(3)), (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
 
 
 @kernel

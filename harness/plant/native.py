@@ -26,6 +26,7 @@ from harness.plant.equations import (
     ALTITUDE, DEFAULT_EQUATIONS, N_STATES, THETA, ReferenceArrays, check_variant, state_rates,
 )
 from harness.plant.turbulence import DrydenTurbulence
+from harness.plant.uncertainty import case_parameters
 from harness.state import STATE_FIELDS, State, sample_time_s
 
 DEFAULT_DT_S = 0.01
@@ -95,8 +96,9 @@ class NativeBackend(BackendBase):
         self.rudder_variant = rudder_variant
         self.actuator_model = actuators
         self.turbulence = turbulence
-        # scale factors on the tables' quantities, shape (n_quantities, N) for a batch of N: the
-        # parameter uncertainty of a Monte Carlo case (1 everywhere is the nominal aircraft)
+        # scale factors on the tables' quantities, shape (n_quantities, N) for a batch of N: the parameter
+        # uncertainty of a Monte Carlo case (1 everywhere is the nominal aircraft); what each does to the plant,
+        # the mass and inertias included: harness.plant.uncertainty
         self.derivative_scales = derivative_scales
         if actuators not in ACTUATOR_MODELS:
             raise HarnessError(f"Unknown actuator model '{actuators}'; accepted: {', '.join(ACTUATOR_MODELS)}.")
@@ -111,14 +113,17 @@ class NativeBackend(BackendBase):
         from harness.plant import kernels  # compiled (or read from the cache) on the first reset
 
         self.check_points(points)
-        refs = reference_conditions(list(points), self.schedule)
+        # each case's trim and derivative factors under its uncertainty scales (nominal where there are none)
+        case = case_parameters(self.schedule, reference_conditions(list(points), self.schedule), self.derivative_scales)
+        refs = case.references
         n = len(refs)
         self._kernels = kernels
         self._references = refs
         reference = ReferenceArrays.from_references(refs)
         self._refs = reference.packed()
         self._model = plant_model(self.schedule, self.rudder_variant, self.actuator_model, self.equations)
-        self._scales = self._case_scales(n)
+        # (N, kernels.N_SCALES): the derivative factors in DERIVATIVES order, then the lateral mix (MIX_LL ...)
+        self._scales = np.ascontiguousarray(np.hstack([case.derivative_factors, case.lateral_mix]))
         self._x = np.zeros((n, kernels.N_PLANT_STATES))  # the actuators at rest at zero command
         self._x[:, THETA] = reference.theta0_rad
         self._x[:, ALTITUDE] = np.array([p.altitude_ft for p in points], dtype=float)
@@ -135,14 +140,6 @@ class NativeBackend(BackendBase):
                                self._rates)
         self._state = State(values)
         return self._state
-
-    def _case_scales(self, n: int) -> np.ndarray:
-        """The derivative scales of each case, (N, len(DERIVATIVES)), in the kernels' order."""
-        if self.derivative_scales is None:
-            return np.ones((n, len(DERIVATIVES)))
-        scales = np.asarray(self.derivative_scales, dtype=float)
-        rows = [self.schedule.index(name) for name in DERIVATIVES]
-        return np.ascontiguousarray(np.broadcast_to(scales, (len(self.schedule.quantities), n))[rows].T)
 
     def step(self, commands: Surfaces) -> State:
         n = self._x.shape[0]

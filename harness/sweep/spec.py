@@ -28,11 +28,12 @@ from typing import Iterator
 
 import numpy as np
 
-from harness.plant.aircraft_data import TABLE_QUANTITIES, default_schedule
+from harness.plant.aircraft_data import default_schedule
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, named_points
 from harness.plant.actuators import actuator_specs, max_step_s
 from harness.plant.native import DEFAULT_DT_S
+from harness.plant.uncertainty import refusal as uncertainty_refusal
 from harness.runner import CASE_TIME_LIMIT_S, MAX_DURATION_S
 from harness.scenarios import SCENARIOS
 from harness.state import STATE_FIELDS
@@ -265,8 +266,9 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
         _refuse(f"uncertainty.method = {method!r} is not accepted; use one of {', '.join(METHODS)}.")
     derivatives = _table(uncertainty.get("derivatives", {}), "uncertainty.derivatives")
     for quantity, fraction in derivatives.items():
-        if quantity not in TABLE_QUANTITIES:
-            _refuse(f"uncertainty.derivatives names '{quantity}', which is not a derivative of the data.")
+        why = uncertainty_refusal(quantity)  # each accepted quantity moves the plant (harness.plant.uncertainty)
+        if why:
+            _refuse(f"uncertainty.derivatives names '{quantity}', which {why}.")
         if not (_is_number(fraction) and 0 <= fraction < 1):
             _refuse(f"uncertainty.derivatives.{quantity} = {fraction!r} is not accepted; give a fraction from 0 "
                     "up to (not including) 1.")
