@@ -33,12 +33,13 @@ def test_a_bad_value_is_one_sentence_and_exit_2(capsys, tmp_path, arguments, say
 
 
 @pytest.mark.parametrize("arguments", [
-    ["clear", "--controller", "ndi-pi", "--budget", "\uff12\uff10\uff10"], ["clear", "--controller", "ndi-pi", "--budget", "1_000"],
+    ["clear", "--controller", "ndi-pi", "--budget", "\uff12\uff10\uff10"],
+    ["clear", "--controller", "ndi-pi", "--budget", "1_000"],
     ["linear", "--altitude-ft", "20000", "--mach", "0.\uff18"], ["linear", "--mach", "0.8", "--altitude-ft", "20_000"],
     ["run", "--duration-s", "1_0"], ["run", "--seed", "\uff11"], ["crosscheck", "--duration-s", "\uff15"],
     ["assess", "--substeps", "1_0"], ["run", "--dt-s", "nan"],
-    *[[command, "--controller", "ndi-pi", "--time-limit-s", limit] for command in ("margins", "tune", "clear", "crosscheck", "run")
-      for limit in ("nan", "-1", "0", "inf", "-4.5")],
+    *[[command, "--controller", "ndi-pi", "--time-limit-s", limit]
+      for command in ("margins", "tune", "clear", "crosscheck", "run") for limit in ("nan", "-1", "0", "inf", "-4.5")],
 ], ids=" ".join)
 def test_a_number_is_ascii_decimal_and_a_limit_above_zero(capsys, arguments):
     """Every command's numbers go through one parser (harness.cli.numbers): what Python's float and int read
