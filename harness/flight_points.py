@@ -138,3 +138,9 @@ def reference_conditions(points: list[FlightPoint], schedule: ScheduleTable | No
 
 def reference_condition(point: FlightPoint, schedule: ScheduleTable | None = None) -> ReferenceCondition:
     return reference_conditions([point], schedule)[0]
+
+
+def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -> float:
+    """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
+    3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
+    return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2

@@ -129,6 +129,8 @@ def case_result(i, local, record, recorded, commands, signals, last_row, status,
         "reference": {
             "tas_fps": ref.tas_fps, "alpha_rad": ref.alpha_rad, "theta_rad": ref.theta_rad,
             "u_fps": ref.u_fps, "w_fps": ref.w_fps, "mass_slug": ref.mass_slug, "vc_kts": ref.vc_kts,
+            # the aircraft flown's n/alpha where the backend knows it (the native plant, under an uncertainty too)
+            **({"n_alpha_g_rad": backend.n_alpha_g_rad[i]} if getattr(backend, "n_alpha_g_rad", None) else {}),
         },
         "backend": {"name": backend.name, **backend.options()},
         "controller": {"name": controller.name, "params": case_params(controller.params, local)},

@@ -217,3 +217,28 @@ def test_the_jsbsim_backend_refuses_the_uncertainties():
         make_backend("jsbsim", derivative_scales=_scales([{"weight_lb": 1.1}]))
     with pytest.raises(HarnessError, match="applies to the native backend only"):
         parse_spec({"sweep": {"backends": ["jsbsim"]}, "uncertainty": {"samples": 2, "derivatives": {"weight_lb": 0.1}}})
+
+
+def test_the_cap_is_graded_on_the_n_alpha_of_the_aircraft_flown():
+    """CAP = omega_sp^2 / (n/alpha): under a weight or a Zw scale the n/alpha is the flown aircraft's (its own Zw,
+    Zwdot and retrimmed U0, harness.flight_points.n_alpha_g_rad), and the nominal case's that of the tables."""
+    from harness.flight_points import n_alpha_g_rad
+    from harness.runner import simulate
+    from harness.specs import Case, builtin_sheets
+    from harness.specs.grade import equivalent_systems, n_alpha_at
+
+    cruise = point_by_name("cruise")
+    backend = NativeBackend(derivative_scales=_scales([{}, {"weight_lb": 1.25}, {"Zw": 1.2}]))
+    results = simulate(backend, make_controller("ndi-pi"), scenario_by_name("q-step"), [cruise] * 3, 12.0)
+    nominal, heavy, lifting = (Case.of(r, scenario_by_name("q-step")) for r in results)
+    assert nominal.n_alpha_g_rad == n_alpha_at(cruise)
+    table = default_schedule().lookup_named(cruise.mach, cruise.altitude_ft)
+    g = float(gravity_fps2(cruise.altitude_ft))
+    heavy_u_fps = results[1].reference.u_fps
+    assert heavy.n_alpha_g_rad == pytest.approx(n_alpha_g_rad(table["Zw"] / 1.25, table["Zwdot"] / 1.25, heavy_u_fps, g),
+                                                rel=1e-12)
+    assert lifting.n_alpha_g_rad == pytest.approx(1.2 * nominal.n_alpha_g_rad, rel=1e-12)
+    handling = builtin_sheets()["handling"]
+    fits = equivalent_systems(heavy, handling)
+    assert fits["n_alpha_g_rad"] == heavy.n_alpha_g_rad
+    assert fits["loes_cap_1_s2"] == pytest.approx(fits["loes_omega_rad_s"] ** 2 / heavy.n_alpha_g_rad, rel=1e-12)

@@ -26,7 +26,7 @@ from harness.plant.equations import (
     ALTITUDE, DEFAULT_EQUATIONS, N_STATES, THETA, ReferenceArrays, check_variant, state_rates,
 )
 from harness.plant.turbulence import DrydenTurbulence
-from harness.plant.uncertainty import case_parameters
+from harness.plant.uncertainty import case_n_alpha_g_rad, case_parameters
 from harness.state import STATE_FIELDS, State, sample_time_s
 
 DEFAULT_DT_S = 0.01
@@ -116,6 +116,7 @@ class NativeBackend(BackendBase):
         # each case's trim and derivative factors under its uncertainty scales (nominal where there are none)
         case = case_parameters(self.schedule, reference_conditions(list(points), self.schedule), self.derivative_scales)
         refs = case.references
+        self.n_alpha_g_rad = case_n_alpha_g_rad(self.schedule, case)  # each case's, for its CAP (harness.specs)
         n = len(refs)
         self._kernels = kernels
         self._references = refs

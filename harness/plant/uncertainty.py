@@ -133,6 +133,21 @@ def case_parameters(schedule: ScheduleTable, references: list, scales) -> CasePa
     return CaseParameters(references, factors, np.ascontiguousarray(mix))
 
 
+def case_n_alpha_g_rad(schedule: ScheduleTable, case: CaseParameters) -> list[float]:
+    """Each case's n/alpha (g/rad; harness.flight_points.n_alpha_g_rad) from its own Zw and Zwdot and its trim:
+    a CAP graded on the aircraft flown, its weight and Z-derivative scales included."""
+    from harness.flight_points import n_alpha_g_rad
+
+    z_w, z_wdot = DERIVATIVES.index("Zw"), DERIVATIVES.index("Zwdot")
+    values = []
+    for j, ref in enumerate(case.references):
+        table = dict(zip(schedule.quantities, schedule.lookup(ref.point.mach, ref.point.altitude_ft)[:, 0]))
+        z_w_1_s = table["Zw"] * case.derivative_factors[j, z_w]
+        z_wdot_value = table["Zwdot"] * case.derivative_factors[j, z_wdot]
+        values.append(float(n_alpha_g_rad(z_w_1_s, z_wdot_value, ref.u_fps, float(gravity_fps2(ref.point.altitude_ft)))))
+    return values
+
+
 def _check(factor: dict, references: list) -> None:
     """Refuse, in one sentence, a factor that is not finite, a mass or principal inertia not above zero, and
     inertias whose Ix Iz - Ixz^2 is not (the lateral equations divide by it)."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from harness.flight_points import n_alpha_g_rad
 from harness.metrics import ResponseRules, chatter, settling_time, step_metrics
 from harness.specs.judge import SpecVerdict, failed, judge, not_graded
 from harness.specs.sheet import Sheet, Spec
@@ -45,6 +46,7 @@ class Case:
     turbulence: bool = False
     campaign_window_s: tuple[float, float] | None = None
     cache: dict = field(default_factory=dict)
+    n_alpha_g_rad: float | None = None  # of the aircraft flown (an uncertainty's scales); None: the tables' at the point
 
     @classmethod
     def of(cls, result, scenario, point_name: str | None = None, campaign_window_s=None, turbulence: bool | None = None):
@@ -52,7 +54,7 @@ class Case:
         name = point_name or (point.name if point is not None else "")
         windy = bool(result.metadata.get("backend", {}).get("turbulence")) if turbulence is None else turbulence
         return cls(result.data, scenario, point, name, result.stop, result.reference.alpha_rad if result.reference else 0.0,
-                   windy, campaign_window_s)
+                   windy, campaign_window_s, n_alpha_g_rad=result.metadata.get("reference", {}).get("n_alpha_g_rad"))
 
 
 def applies(spec: Spec, case: Case) -> bool:
@@ -146,12 +148,6 @@ def settling_1pct_s(t, y, rules: ResponseRules) -> float | None:
     return settling_time(t, y, 0.01)
 
 
-def n_alpha_g_rad(z_w_1_s: float, z_wdot: float, u0_fps: float, g_fps2: float) -> float:
-    """Normal load factor per angle of attack, n/alpha = -Zw U0 / ((1 - Zwdot) g): the thesis's section
-    3.1.2 figure for FC8, -0.2941 x 672.5 / 32.2 = 6.14 g/rad, takes Zw from its w-dot-solved (3.6)."""
-    return -z_w_1_s / (1.0 - z_wdot) * u0_fps / g_fps2
-
-
 def n_alpha_at(point) -> float:
     """n/alpha at a point (g/rad), from the tables' derivatives and the trim there."""
     from harness.flight_points import reference_condition
@@ -184,7 +180,7 @@ def equivalent_systems(case: Case, sheet: Sheet) -> dict:
         return {"dutch_roll_zeta": held.zeta, "dutch_roll_omega_rad_s": held.omega_rad_s,
                 "dutch_roll_zeta_omega_rad_s": held.zeta * held.omega_rad_s, "dutch_roll_fit_rms": held.rms_error,
                 "invalid": es.equivalent_system_validity(held, max_rms)}
-    n_alpha = n_alpha_at(case.point)
+    n_alpha = case.n_alpha_g_rad if case.n_alpha_g_rad is not None else n_alpha_at(case.point)
     invalid = es.equivalent_system_validity(held, max_rms)
     near = es.pole_near_zero(held, proximity)
     if not invalid and near is not None:
