@@ -1,7 +1,8 @@
 """Run a sweep: cases grouped into work units (vectorised batches), executed serially, on a local
-process pool (the default) or on a Dask cluster, stored as they finish, resumable.
+process pool (the default) or on a Dask cluster (reached, or refused in one sentence, before the store is made:
+harness.parallel.dask_client), stored as they finish, resumable.
 
-A work unit is up to ``batch_size`` consecutive cases with the same batch key (``Case.batch_key``: same
+A work unit is up to ``batch_size`` consecutive cases with the same batch key (``batch_key``: same
 backend, controller, scenario, turbulence, and parameters but for a thesis law's per-case ones, which the
 unit's one controller instance then holds one value per case). Native units run as one vectorised batch; JSBSim
 units run one FDM per case. The units depend only on the spec, so every executor computes the same
@@ -15,6 +16,8 @@ so that only the cases that fail alone are recorded as failed, each with its rea
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import hashlib
 import itertools
 import math
@@ -37,12 +40,32 @@ from harness.sweep.store import ResultStore
 WORKER_LOST = "worker lost twice"
 
 
+def batch_key(case: Case) -> tuple:
+    """Cases with the same batch key run in one vectorised batch: a thesis controller's per-case parameters
+    (controllers.base) may differ within it, so a gain grid fills one batch."""
+    per_case = per_case_parameters(case.controller)
+    shared = tuple((name, value) for name, value in case.params if name not in per_case)
+    return (case.backend, case.controller, shared, tuple(name for name, _ in case.params), case.scenario,
+            case.duration_s, case.dt_s, case.turbulence, tuple(name for name, _ in case.sensor_noise))
+
+
+@functools.lru_cache(maxsize=None)
+def per_case_parameters(controller: str) -> frozenset[str]:
+    """The parameters of a built-in controller that take one value per case (none for a plug-in: its law may not
+    be written for arrays)."""
+    from controllers import BUILTIN_CONTROLLERS
+
+    if controller not in BUILTIN_CONTROLLERS:
+        return frozenset()
+    return frozenset(name for name, spec in BUILTIN_CONTROLLERS[controller].parameters.items() if spec.per_case)
+
+
 def work_units(spec: SweepSpec, skip: set[str] = frozenset()) -> Iterator[tuple[str, list[Case]]]:
     """(unit key, cases) in spec order, lazily; cases already done are left out."""
     from harness.backend import backend_class
 
     limits = {name: backend_class(name).max_batch for name in spec.backends}
-    for key, group in itertools.groupby(spec.cases(), key=Case.batch_key):
+    for key, group in itertools.groupby(spec.cases(), key=batch_key):
         size = min(spec.batch_size, limits[key[0]] or spec.batch_size)
         while True:
             chunk = list(itertools.islice(group, size))
@@ -105,7 +128,7 @@ def _run_unit(cases, levels, histories, time_limit_s):
     # the native plant seeds each case's turbulence by its own seed, JSBSim the unit's by the first
     backend = make_backend(first.backend, dt_s=first.dt_s, turbulence="moderate" if first.turbulence == "moderate" else None,
                            seed=first.seed, case_seeds=seeds, derivative_scales=scales)
-    params = {}  # a value shared by the unit's cases, or one per case (Case.batch_key)
+    params = {}  # a value shared by the unit's cases, or one per case (batch_key)
     for name, value in first.params:
         values = [dict(c.params)[name] for c in cases]
         params[name] = value if all(v == value for v in values) else values
@@ -168,22 +191,25 @@ class Progress:
 
 def run_sweep(spec: SweepSpec, out: Path, workers: int = 1, scheduler: str | None = None, quiet: bool = False,
               report: Callable = print) -> pd.DataFrame:
-    """Run what is missing from the store at ``out`` and return all results."""
-    store = ResultStore(out, spec.text)
-    expected = {case.key() for case in spec.cases()}
-    done = store.done_keys(expected, report)
-    progress = Progress(spec.n_cases, len(done), quiet)
-    units = work_units(spec, done)
+    """Run what is missing from the store at ``out`` and return all results. A Dask scheduler is reached (or
+    refused, in one sentence) before the store is touched."""
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(dask_client(scheduler, workers)) if scheduler is not None else None
+        store = ResultStore(out, spec.text)
+        expected = {case.key() for case in spec.cases()}
+        done = store.done_keys(expected, report)
+        progress = Progress(spec.n_cases, len(done), quiet)
+        units = work_units(spec, done)
 
-    def store_unit(unit_key, outcome):
-        records, histories = outcome
-        store.write(unit_key, records, histories)
-        progress.update(records)
+        def store_unit(unit_key, outcome):
+            records, histories = outcome
+            store.write(unit_key, records, histories)
+            progress.update(records)
 
-    if scheduler is not None:
-        _run_dask(units, spec, scheduler, workers, store_unit)
-    else:  # serial (one worker) too: nothing a unit's code does can take the sweep down
-        _run_children(units, spec, workers, store_unit, out / "outside-code.log")
+        if client is not None:
+            _run_dask(units, spec, client, workers, store_unit)
+        else:  # serial (one worker) too: nothing a unit's code does can take the sweep down
+            _run_children(units, spec, workers, store_unit, out / "outside-code.log")
     return store.results(expected)
 
 
@@ -251,24 +277,25 @@ def _run_children(units, spec: SweepSpec, workers: int, store_unit, log_path: Pa
             child.kill()
 
 
-def _run_dask(units, spec: SweepSpec, scheduler: str, workers: int, store_unit) -> None:
+def _run_dask(units, spec: SweepSpec, client, workers: int, store_unit) -> None:
     from distributed import as_completed
 
-    with dask_client(scheduler, workers) as client:
-        in_flight = {}
-        queue = as_completed()
-        for unit_key, cases in itertools.islice(units, 2 * max(workers, 1)):
-            future = client.submit(run_unit, cases, spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
-            in_flight[future.key] = (unit_key, cases)
-            queue.add(future)
-        for future in queue:
-            unit_key, cases = in_flight.pop(future.key)
-            try:
-                store_unit(unit_key, future.result())
-            except Exception as exc:  # KilledWorker after the retry, or a lost connection
-                store_unit(unit_key, ([_record(c, "failed", f"{WORKER_LOST}: {exc}", {}) for c in cases], None))
-            nxt = next(units, None)
-            if nxt is not None:
-                new = client.submit(run_unit, nxt[1], spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
-                in_flight[new.key] = nxt
-                queue.add(new)
+    in_flight = {}
+    queue = as_completed()
+    for unit_key, cases in itertools.islice(units, 2 * max(workers, 1)):
+        future = client.submit(run_unit, cases, spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
+        in_flight[future.key] = (unit_key, cases)
+        queue.add(future)
+    for future in queue:
+        unit_key, cases = in_flight.pop(future.key)
+        try:
+            outcome = future.result()
+        except Exception as exc:  # KilledWorker after the retry, or a lost connection
+            outcome = ([_record(c, "failed", f"{WORKER_LOST}: {type(exc).__name__}: {exc}".splitlines()[0], {})
+                        for c in cases], None)
+        store_unit(unit_key, outcome)
+        nxt = next(units, None)
+        if nxt is not None:
+            new = client.submit(run_unit, nxt[1], spec.levels, spec.histories, spec.time_limit_s, pure=False, retries=1)
+            in_flight[new.key] = nxt
+            queue.add(new)

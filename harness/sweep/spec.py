@@ -21,6 +21,8 @@ import hashlib
 import itertools
 import json
 import math
+import os
+import stat
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -74,25 +76,6 @@ class Case:
     def key(self) -> str:
         text = json.dumps(asdict(self), sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
-
-    def batch_key(self) -> tuple:
-        """Cases with the same batch key run in one vectorised batch: a thesis controller's per-case
-        parameters (controllers.base) may differ within it, so a gain grid fills one batch."""
-        per_case = per_case_parameters(self.controller)
-        shared = tuple((name, value) for name, value in self.params if name not in per_case)
-        return (self.backend, self.controller, shared, tuple(name for name, _ in self.params), self.scenario,
-                self.duration_s, self.dt_s, self.turbulence, tuple(name for name, _ in self.sensor_noise))
-
-
-@functools.lru_cache(maxsize=None)
-def per_case_parameters(controller: str) -> frozenset[str]:
-    """The parameters of a built-in controller that take one value per case (none for a plug-in: its
-    law may not be written for arrays)."""
-    from controllers import BUILTIN_CONTROLLERS
-
-    if controller not in BUILTIN_CONTROLLERS:
-        return frozenset()
-    return frozenset(name for name, spec in BUILTIN_CONTROLLERS[controller].parameters.items() if spec.per_case)
 
 
 @dataclass(frozen=True)
@@ -207,15 +190,28 @@ def _list(value, key: str, kind=str) -> list:
 MAX_BATCH_SIZE = 100_000
 MAX_SAMPLES = 100_000_000
 MAX_LHS_DRAWS = 50_000_000  # the Latin hypercube's strata are held in memory, 8 bytes each
+MAX_SPEC_BYTES = 2**20  # a spec is a small TOML file: a FIFO or /dev/zero is not read without end
+
+
+def _read_spec(path: Path) -> str:
+    """The text of a regular file of at most MAX_SPEC_BYTES, its newlines read as Path.read_text reads them."""
+    try:  # opened without waiting for a FIFO's writer
+        with os.fdopen(os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)), "rb") as handle:
+            if not stat.S_ISREG(os.fstat(handle.fileno()).st_mode):
+                _refuse(f"The sweep spec {path} is not a regular file (a folder, FIFO or device); give a TOML file.")
+            data = handle.read(MAX_SPEC_BYTES + 1)
+    except OSError as exc:
+        _refuse(f"Cannot read the sweep spec {path}: {exc.strerror}.")
+    if len(data) > MAX_SPEC_BYTES:
+        _refuse(f"The sweep spec {path} is larger than {MAX_SPEC_BYTES // 2**20} MiB; a spec is a small TOML file.")
+    try:
+        return data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
+    except UnicodeDecodeError as exc:
+        _refuse(f"The sweep spec {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8.")
 
 
 def load_spec(path: Path) -> SweepSpec:
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        _refuse(f"Cannot read the sweep spec {path}: {exc.strerror}.")
-    except UnicodeDecodeError as exc:
-        _refuse(f"The sweep spec {path} is not UTF-8 text (byte {exc.start}); save it as UTF-8.")
+    text = _read_spec(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -256,7 +252,8 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
     dt = _number(sweep.get("dt_s", DEFAULT_DT_S), "sweep.dt_s", 0.0, max_step_s(actuator_specs()),
                  low_open=True)
     batch_size = _number(sweep.get("batch_size", 500), "sweep.batch_size", 1, MAX_BATCH_SIZE, whole=True)
-    controllers = _controllers(data.get("controllers", [{"name": "none"}]))
+    time_limit_s = _time_limit(sweep.get("time_limit_s", CASE_TIME_LIMIT_S))
+    controllers = _controllers(data.get("controllers", [{"name": "none"}]), time_limit_s)
     points = _points(data.get("points", {"names": ["cruise"]}))
     uncertainty = data.get("uncertainty", {})
     _check_keys(uncertainty, "uncertainty", _SECTIONS["uncertainty"])
@@ -305,7 +302,7 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
         points=points, samples=samples, method=method, derivatives=tuple(sorted(derivatives.items())),
         sensor_noise=tuple(sorted(noise.items())), turbulence=tuple(turbulence),
         histories=bool(output.get("histories", False)), levels=bool(output.get("levels", False)), text=text,
-        time_limit_s=_time_limit(sweep.get("time_limit_s", CASE_TIME_LIMIT_S)))
+        time_limit_s=time_limit_s)
 
 
 def _time_limit(value) -> float:
@@ -314,9 +311,7 @@ def _time_limit(value) -> float:
     return float(value)
 
 
-def _controllers(entries) -> tuple:
-    from controllers.loading import declare
-
+def _controllers(entries, time_limit_s: float = CASE_TIME_LIMIT_S) -> tuple:
     if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
         _refuse("[[controllers]] must be one or more tables, each with a name: the sweep would have no case.")
     expanded = []
@@ -340,7 +335,7 @@ def _controllers(entries) -> tuple:
                         itertools.product(*(grid[k] if isinstance(grid[k], list) else [grid[k]] for k in names))]
         # built-in, installed plug-in, module:Class or file.py:Class; bad parameters refused now, with the
         # controller's words; outside code loaded and constructed in a child process, never here
-        declare(name, combinations)
+        _declare(name, combinations, time_limit_s)
         for params in combinations:
             entry_key = (name, tuple(sorted(params.items())))
             if entry_key in expanded:
@@ -348,6 +343,24 @@ def _controllers(entries) -> tuple:
                         "give each controller and parameter set once.")
             expanded.append(entry_key)
     return tuple(expanded)
+
+
+def _declare(name: str, combinations: list[dict], time_limit_s: float) -> None:
+    """``controllers.loading.declare`` (outside code loaded and constructed in a child process), in a child that ends
+    after the spec's time limit: a plug-in that blocks at import or construction is refused then."""
+    from controllers import BUILTIN_CONTROLLERS
+    from controllers.loading import declare
+    from harness.containment import run_contained
+
+    if name in BUILTIN_CONTROLLERS:
+        declare(name, combinations)
+        return
+    outcome = run_contained(declare, (name, combinations), time_limit_s=time_limit_s, daemon=False)
+    if outcome.failure is not None and outcome.failure.startswith("HarnessError: "):
+        _refuse(outcome.failure.removeprefix("HarnessError: "))
+    if outcome.failure is not None:
+        _refuse(f"Plug-in '{name}' did not load within sweep.time_limit_s = {time_limit_s:g} s; give it more time."
+                if outcome.timed_out else f"Plug-in '{name}' failed to load: {outcome.failure}.")
 
 
 def _points(section: dict) -> tuple:
