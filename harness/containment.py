@@ -10,30 +10,43 @@ parent-death signal), so no worker is orphaned.
 
 A command that runs outside code runs whole in a child (``run_command``): loading, constructing and validating
 the plug-in too, with its output diverted to a log (harness.console) and a watchdog that kills the child when
-it starts no case within the per-case time limit (``beat``). What outside code starts outlives nothing: the
-command's process is a subreaper (Linux), so every orphan of its children is re-parented to it, and
-``end_descendants`` kills whatever of them is left when the command ends.
+it starts no case, and no update of the plug-in returns (``beat``, ``tick``), within its idle limit. A child of
+outside code (one given a ``log_path``) writes into a pipe its parent copies into the log, capped (``append_capped``).
+What outside code starts ends with the command, even a harness killed outright (harness.reaper).
 """
 
 from __future__ import annotations
 
-import ctypes
+import fcntl
+import math
 import multiprocessing
 import os
+import re
 import signal
 import threading
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 
-CASE_TIME_LIMIT_S = 300.0  # wall time a case may take before a blocking controller stops (harness.runner's too)
+from harness import reaper
+from harness.errors import HarnessError
+from harness.reaper import become_subreaper, end_descendants, helper_processes  # noqa: F401 - their old home
+
+# hard wall time a case may take (harness.runner's too, sweeps' and assess's per case): a 3600 s JSBSim flight takes ~40 s
+CASE_TIME_LIMIT_S = 300.0
+# loading a plug-in, and a contained command's default idle limit (no case started, no update returned): the longest
+# such gap measured is 9 s (crosscheck on JSBSim, two busy shared cores)
+IDLE_LIMIT_S = 60.0
+LOG_HEAD_BYTES = LOG_TAIL_BYTES = 4 << 20  # outside code's log: its first 4 MiB and its last 4 to 8 MiB
 _PR_SET_PDEATHSIG = 1
-_PR_SET_CHILD_SUBREAPER = 36
 _BEAT: list[int] = []  # in a watched child: the file descriptor its heartbeats go to
+_LAST_TICK = [0.0]
 # noted, not acted on, while the parent forks: a handler's exception raised during the fork's own handlers
 # (logging's at-fork lock release, for one) is printed and dropped by Python, and a Ctrl-C with it
 _NOTED_DURING_FORK = (signal.SIGINT, signal.SIGTERM)
 CONTAINED = False  # True inside a child: the runner then also contains KeyboardInterrupt from a controller
+_ENDED: list[str] = []  # in a child: how each process of outside code it (or a child of its) saw end had ended
+_CUT = re.compile(rb"\n\[b747-harness: (\d+) bytes of outside code's output cut here[^\n]*\n")
 
 
 def death_reason(exitcode: int | None) -> str:
@@ -49,10 +62,7 @@ def death_reason(exitcode: int | None) -> str:
 
 
 def _die_with_parent(parent_pid: int) -> None:
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    except (OSError, AttributeError):  # not Linux: the parent's handlers still stop the children
-        pass
+    reaper.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)  # not Linux: the parent's handlers still stop the children
     if os.getppid() != parent_pid:  # the parent died before the signal was armed
         os._exit(1)
 
@@ -66,15 +76,27 @@ def beat() -> None:
             pass
 
 
+def tick() -> None:
+    """``beat``, at most once a second: an update of outside code returned (controllers.loading), so a long case is
+    not taken for a hung one."""
+    if _BEAT and (now := time.monotonic()) - _LAST_TICK[0] >= 1.0:
+        _LAST_TICK[0] = now
+        beat()
+
+
 def _child_main(connection, parent_pid: int, function, args, beat_fd: int | None = None,
-                log_path: str | None = None) -> None:
+                log: str | int | None = None) -> None:
     global CONTAINED
     _die_with_parent(parent_pid)
-    _BEAT[:] = [] if beat_fd is None else [beat_fd]
-    if log_path is not None:  # outside code's output, and anything else this process prints
+    reaper.in_child(outside=log is not None)
+    if beat_fd is not None:  # else a watched ancestor's, inherited: a nested child's cases restart its idle limit too
+        _BEAT[:] = [beat_fd]
+    if log is not None:  # outside code's output, and anything else this process prints
         from harness import console
 
-        console.divert(log_path)
+        console.divert(log if isinstance(log, str) else f"/dev/fd/{log}")  # a path, or the pipe to the capped log
+        if isinstance(log, int):
+            os.close(log)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     CONTAINED = True
@@ -83,7 +105,7 @@ def _child_main(connection, parent_pid: int, function, args, beat_fd: int | None
     except BaseException as exc:  # noqa: BLE001 - whatever outside code raises is the case's, not ours
         message = ("error", f"{type(exc).__name__}: {exc}")
     try:
-        connection.send(message)
+        connection.send((*message, list(_ENDED)))
     finally:
         connection.close()
         os._exit(0)  # no atexit handlers, no flushing of the parent's inherited buffers
@@ -99,6 +121,16 @@ class Outcome:
     timed_out: bool = False
 
 
+def check_limit(seconds, what: str = "time limit") -> None:
+    """Refuse a limit that is not a finite number of seconds above 0 (None: no limit)."""
+    try:
+        good = seconds is None or (not isinstance(seconds, bool) and math.isfinite(seconds) and seconds > 0)
+    except TypeError:
+        good = False
+    if not good:
+        raise HarnessError(f"A {what} of {seconds!r} s is not accepted; give a finite number of seconds above 0.")
+
+
 class Child:
     """One function running in a forked child process."""
 
@@ -106,18 +138,38 @@ class Child:
                  idle_limit_s: float | None = None, log_path: str | None = None):
         """``daemon=False`` lets the child contain children of its own (it still dies with its parent).
         ``idle_limit_s``: the deadline moves on each ``beat`` of the child, to that long after it. ``log_path``:
-        where the child's stdout and stderr go (harness.console.divert)."""
+        where the child's stdout and stderr go, capped (the child runs outside code: see the module doc)."""
+        check_limit(time_limit_s)
+        check_limit(idle_limit_s, "idle limit")
+        if log_path is not None and not CONTAINED:
+            reaper.watch(_NOTED_DURING_FORK)
+        self._out = self._log = None
+        log = None if log_path is None else str(log_path)
+        if log is not None and log != os.devnull:
+            try:
+                self._log = os.open(log, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise HarnessError(f"Outside code's log {log} cannot be written: {exc.strerror}.") from None
+            self._out, log = os.pipe()
+            try:
+                fcntl.fcntl(self._out, fcntl.F_SETPIPE_SZ, 1 << 20)  # fewer wake-ups for a plug-in that prints much
+            except (OSError, AttributeError):
+                pass
         context = multiprocessing.get_context("fork")
         self._receive, send = context.Pipe(duplex=False)
         self._beats, beat_fd = os.pipe() if idle_limit_s is not None else (None, None)
         self.process = context.Process(target=_child_main, daemon=daemon,
-                                       args=(send, os.getpid(), function, args, beat_fd,
-                                             None if log_path is None else str(log_path)))
-        _start_noting_signals(self.process)
-        send.close()
-        if beat_fd is not None:
-            os.close(beat_fd)
-            os.set_blocking(self._beats, False)
+                                       args=(send, os.getpid(), function, args, beat_fd, log))
+        try:
+            _start_noting_signals(self.process)
+        finally:
+            send.close()
+            for fd in (beat_fd, log if isinstance(log, int) else None):
+                if fd is not None:
+                    os.close(fd)
+        for fd in (self._beats, self._out):
+            if fd is not None:
+                os.set_blocking(fd, False)
         self.idle_limit_s = idle_limit_s
         limits = [limit for limit in (time_limit_s, idle_limit_s) if limit is not None]
         self.deadline = time.monotonic() + min(limits) if limits else None
@@ -126,32 +178,51 @@ class Child:
 
     @property
     def waitables(self) -> list:
-        return [self._receive, self.process.sentinel, *([] if self._beats is None else [self._beats])]
+        return [self._receive, self.process.sentinel, *(fd for fd in (self._beats, self._out) if fd is not None)]
 
     def poll(self) -> Outcome | None:
         """The outcome once the child has answered, died or overrun its deadline; None while it runs."""
         if self.outcome is not None:
             return self.outcome
+        self._drain()
         if self._receive.poll():
             try:
-                kind, payload = self._receive.recv()
+                kind, payload, ended = self._receive.recv()
             except (EOFError, OSError):
                 pass  # died while sending: below
             else:
                 self.process.join()
+                _ENDED.extend(ended if CONTAINED else ())
                 self.outcome = Outcome(value=payload) if kind == "ok" else Outcome(failure=payload)
                 return self.outcome
         if not self.process.is_alive():
             self.process.join()
             self.outcome = Outcome(failure=f"its process {death_reason(self.process.exitcode)}", died=True)
+            _ENDED.extend([self.outcome.failure] if CONTAINED else ())
             return self.outcome
         self._read_beats()
         if self.deadline is not None and time.monotonic() > self.deadline:
             self.kill()
             self.outcome = Outcome(failure="it ran past its wall-time limit and its process was killed",
                                    died=True, timed_out=True)
+            _ENDED.extend([self.outcome.failure] if CONTAINED else ())
             return self.outcome
         return None
+
+    def _drain(self, chunks: int = 8) -> None:
+        """What the child printed so far, into its capped log; at the pipe's end of file (the child and every process
+        that inherited the pipe gone) the pipe closes."""
+        while self._out is not None and chunks > 0:
+            chunks -= 1
+            try:
+                data = os.read(self._out, 1 << 20)
+            except BlockingIOError:
+                return
+            if not data:
+                os.close(self._out)
+                self._out = None
+                return
+            append_capped(self._log, data)
 
     def _read_beats(self) -> None:
         if self._beats is None:
@@ -172,6 +243,41 @@ class Child:
         if self._beats is not None:
             os.close(self._beats)
             self._beats = None
+        self._drain(chunks=64)  # what is left in the pipe; a process of outside code still writing gets EPIPE
+        for name in ("_out", "_log"):
+            if getattr(self, name) is not None:
+                os.close(getattr(self, name))
+                setattr(self, name, None)
+
+
+def append_capped(fd: int, data: bytes) -> None:
+    """``data`` appended to the log open at ``fd``, which keeps its first ``LOG_HEAD_BYTES`` and its last
+    ``LOG_TAIL_BYTES`` to twice that: what lies between is one line saying how many bytes were cut. The log may be
+    shared by processes (a sweep's units, an assessment's workers): each append holds its lock."""
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    try:
+        end = os.lseek(fd, 0, os.SEEK_END)
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        end += len(data)
+        if end > LOG_HEAD_BYTES + 2 * LOG_TAIL_BYTES + 256:
+            near = os.pread(fd, 300, LOG_HEAD_BYTES - 3)
+            found = _CUT.search(near)
+            if found:  # cut before: the cut line moves on
+                head, cut, kept = LOG_HEAD_BYTES - 3 + found.start(), int(found[1]), LOG_HEAD_BYTES - 3 + found.end()
+            else:  # the first cut: the head ends where a character does
+                head = LOG_HEAD_BYTES - next((i for i in range(3) if not 0x80 <= near[3 - i] < 0xC0), 0)
+                cut, kept = 0, head
+            tail = os.pread(fd, LOG_TAIL_BYTES, end - LOG_TAIL_BYTES)
+            tail = tail[next((i for i in range(3) if not 0x80 <= tail[i] < 0xC0), 0):]
+            cut += end - len(tail) - kept
+            line = (b"\n[b747-harness: %d bytes of outside code's output cut here; this log keeps its first %d bytes and its "
+                    b"last ones]\n" % (cut, head))
+            os.pwrite(fd, line + tail, head)
+            os.ftruncate(fd, head + len(line) + len(tail))
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
 
 
 def _start_noting_signals(process) -> None:
@@ -198,7 +304,8 @@ def _start_noting_signals(process) -> None:
 
 
 def wait_any(children: list[Child], timeout_s: float = 1.0) -> None:
-    """Block until one of the children answers or ends, or ``timeout_s`` passes (deadlines are checked by poll)."""
+    """Block until one of the children answers, ends or prints, or ``timeout_s`` passes (deadlines are checked by
+    poll)."""
     waitables = [w for child in children for w in child.waitables]
     if waitables:
         wait(waitables, timeout=timeout_s)
@@ -216,6 +323,12 @@ def run_contained(function, args: tuple = (), time_limit_s: float | None = None,
         return outcome
     finally:
         child.kill()
+
+
+def outside_code_ended() -> bool:
+    """Whether, in a child, a process of outside code this process contained (or one of its children did) ended: its
+    own exit, a signal, its time limit. The contained command then exits 1, as when its own process ends."""
+    return bool(_ENDED)
 
 
 def _contained_command(command, args) -> tuple[int, str, str]:
@@ -236,64 +349,3 @@ def run_command(command, args, log_path, idle_limit_s: float) -> tuple[Outcome, 
         code, out, err = outcome.value
         return Outcome(value=code), out, err
     return outcome, "", ""
-
-
-def become_subreaper() -> set[int]:
-    """Make this process the subreaper of its descendants (Linux; elsewhere nothing) and return the children it
-    has now, which ``end_descendants`` leaves alone."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass
-    return set(_children())
-
-
-def _children() -> list[int]:
-    """This process's children, from /proc (empty where there is none)."""
-    me, found = os.getpid(), []
-    try:
-        entries = os.listdir("/proc")
-    except OSError:
-        return found
-    for entry in entries:
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat", "rb") as stat:
-                fields = stat.read().rsplit(b")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == me:
-            found.append(int(entry))
-    return found
-
-
-def helper_processes() -> set[int]:
-    """Processes of this one that outlive a command on purpose: multiprocessing's resource tracker."""
-    from multiprocessing import resource_tracker
-
-    pid = getattr(getattr(resource_tracker, "_resource_tracker", None), "_pid", None)
-    return set() if pid is None else {pid}
-
-
-def end_descendants(spared: set[int], rounds: int = 20) -> int:
-    """Kill and reap every child of this process not in ``spared`` (what ``become_subreaper`` returned), round
-    after round, as each death re-parents the grandchildren to this subreaper; how many were ended."""
-    ended = 0
-    for _ in range(rounds):
-        left = [pid for pid in _children() if pid not in spared]
-        if not left:
-            break
-        for pid in left:
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-        for pid in left:
-            try:
-                os.waitpid(pid, 0)
-                ended += 1
-            except ChildProcessError:
-                pass
-        time.sleep(0.01)
-    return ended

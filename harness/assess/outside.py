@@ -3,7 +3,10 @@ process (harness.containment) so that nothing it does takes the assessment down,
 
 from __future__ import annotations
 
+import math
+import mmap
 import os
+import struct
 
 from controllers.base import Controller
 from harness.assess.campaigns import (
@@ -45,20 +48,44 @@ class _ProcessEnded(Controller):
         raise RuntimeError(self.reason)
 
 
+def _simulate_timed(backend, series: Series, seed: int, clock: mmap.mmap) -> list[Result]:
+    """``_simulate_series`` with the flight time of each update of the controller noted in ``clock`` (shared with the
+    parent) before the update runs: where the flight was when the process ended."""
+    from controllers import make_controller
+
+    controller = make_controller(series.controller, dict(series.params))
+    update = controller.update
+
+    def noted(t_s, state, command):
+        clock[:8] = struct.pack("d", t_s)
+        return update(t_s, state, command)
+
+    controller.update = noted
+    return _simulate_series(backend, controller, series, seed)
+
+
 def run_outside_series(series: Series, backend, seed: int) -> list[Result]:
     """The series made and flown in a child process, its output to ``outside_log``; if that process dies its
-    cases stop at once as controller-error, saying how it ended."""
+    cases stop as controller-error, saying how it ended and when in the flight (the update it was in: the flight to
+    then was lost with the process, so the data holds its first sample only)."""
     from controllers.loading import declare
     from harness.containment import run_contained
 
-    outcome = run_contained(_simulate_series, (backend, None, series, seed), log_path=outside_log(),
+    clock = mmap.mmap(-1, 8)  # shared with the child
+    clock[:8] = struct.pack("d", math.nan)
+    outcome = run_contained(_simulate_timed, (backend, series, seed, clock), log_path=outside_log(),
                             time_limit_s=CASE_TIME_LIMIT_S * len(series.points) + SERIES_GRACE_S)
     if not outcome.died:
         if outcome.failure is not None:
             raise HarnessError(f"Controller '{series.controller}' failed its series: {outcome.failure}.")
         return outcome.value
+    (ended_s,) = struct.unpack("d", clock[:8])
     stand_in = _ProcessEnded(declare(series.controller, ())["name"], dict(series.params), outcome.failure)
     results = _simulate_series(backend, stand_in, series, seed)
     for result in results:
-        result.stop["reason"] = f"controller '{series.controller}': {outcome.failure}"
+        if math.isnan(ended_s):
+            result.stop["reason"] = f"controller '{series.controller}': {outcome.failure} before its first update"
+        else:
+            result.stop.update(time_s=ended_s, reason=f"controller '{series.controller}': {outcome.failure} in its "
+                                                      f"update at {ended_s:.2f} s (the flight to then lost with it)")
     return results

@@ -3,7 +3,8 @@
 controllers, classical, zero-dynamics; specs).
 
 Every bad input ends in one sentence on stderr and exit status 2, never a traceback; SIGTERM and Ctrl-C
-end a command with status 130.
+end a command with status 130; outside code whose process ends (its own exit, a signal, its time limit) ends the
+command it runs in with one sentence and status 1.
 """
 
 from __future__ import annotations
@@ -39,7 +40,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for group in (run, analyse, tune, assess, clear, sweep, jsbsim, info, specs):
         group.add_parsers(sub)
+    _idle_limit_default(sub)
     return parser
+
+
+def _idle_limit_default(sub) -> None:
+    """--time-limit-s of margins, tune, crosscheck and clear (harness.cli.common's, an idle limit there) defaults to
+    harness.containment.IDLE_LIMIT_S; nothing once common gives that default itself."""
+    from harness.containment import CASE_TIME_LIMIT_S, IDLE_LIMIT_S
+
+    for parser in sub.choices.values():
+        for action in parser._actions:
+            if action.dest == "time_limit_s" and action.default == CASE_TIME_LIMIT_S != IDLE_LIMIT_S:
+                action.default = IDLE_LIMIT_S
+                action.help = (action.help or "").replace(f"default {CASE_TIME_LIMIT_S:g}", f"default {IDLE_LIMIT_S:g}")
 
 
 def _terminate(signum, frame):
@@ -80,12 +94,32 @@ def _check_options(args) -> None:
         check_out_folder(args.out, create=args.command not in MADE_LATER)
 
 
+# the options that name a file or a folder: made absolute before outside code runs (it may change the directory)
+PATH_OPTIONS = ("out", "specs", "params", "aircraft_root", "spec", "script", "runs")
+
+
+def _absolute_paths(args) -> None:
+    """Every file and folder the command names, and a relative path/to/file.py:ClassName, taken from the working
+    directory of now: a plug-in that calls os.chdir moves none of them (controllers.loading.find_files_from)."""
+    from controllers.loading import find_files_from
+
+    find_files_from(os.getcwd())
+    for name in PATH_OPTIONS:
+        value = getattr(args, name, None)
+        if isinstance(value, str):
+            setattr(args, name, os.path.abspath(value))
+        elif isinstance(value, list) and all(isinstance(v, str) for v in value):
+            setattr(args, name, [os.path.abspath(v) for v in value])
+
+
 def _dispatch(args) -> int:
+    from harness import containment
+
     try:
         return args.func(args)
     except HarnessError as exc:
         say(f"b747-harness: error: {exc}", err=True)
-        return 2
+        return 1 if containment.outside_code_ended() else 2  # outside code's process ended: 1, as when it ends ours
 
 
 def _contained(args, references: list[str]) -> int:
@@ -96,7 +130,7 @@ def _contained(args, references: list[str]) -> int:
     out = getattr(args, "out", None)  # checked by _check_options, and made
     log = (Path(out) / "outside-code.log" if out
            else Path(tempfile.gettempdir()) / f"b747-harness-outside-code-{os.getpid()}.log")
-    limit = getattr(args, "time_limit_s", None) or containment.CASE_TIME_LIMIT_S
+    limit = getattr(args, "time_limit_s", None) or containment.IDLE_LIMIT_S
     # past the command's own limit and grace (run kills a blocking case 10 s after its limit)
     grace = 15.0 if args.command == "run" else 5.0
     outcome, said, messages = containment.run_command(_dispatch, args, log, idle_limit_s=limit + grace)
@@ -117,9 +151,12 @@ def main(argv: list[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     spared = containment.become_subreaper() if main_thread and not containment.CONTAINED else None
+    references = []
     try:
         _check_options(args)
         references = [] if containment.CONTAINED else outside_references(args)
+        if references:
+            _absolute_paths(args)
         return _contained(args, references) if references else _dispatch(args)
     except HarnessError as exc:
         say(f"b747-harness: error: {exc}", err=True)
@@ -135,6 +172,10 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
         if spared is not None:  # whatever outside code started ends with the command
             containment.end_descendants(spared | containment.helper_processes())
+        if references:
+            from controllers.loading import find_files_from
+
+            find_files_from(None)
 
 
 if __name__ == "__main__":
