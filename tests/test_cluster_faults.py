@@ -116,8 +116,9 @@ def test_a_sweep_refuses_a_scheduler_address_before_any_work(tmp_path, capsys, a
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC)
     assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--scheduler", address, "--quiet"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert said in err and address in err and "or local" in err and not (tmp_path / "out").exists()
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, "one sentence, and nothing said of a sweep that does not start"
+    assert said in lines[0] and address in lines[0] and "or local" in lines[0] and not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow
@@ -134,7 +135,7 @@ def test_a_silent_scheduler_is_refused_within_the_documented_time(tmp_path, caps
     finally:
         server.stop()
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and "did not answer within 10 s" in err[-1] and "Traceback" not in "\n".join(err)
+    assert code == 2 and len(err) == 1 and "did not answer within 10 s" in err[0]
 
 
 def _die(item):

@@ -25,12 +25,18 @@ def cmd_sweep(args) -> int:
         raise HarnessError(f"--workers {workers} is not accepted; use 1 or more.")
     if out.exists() and not args.resume and any((out / "parts").glob("*.parquet")):
         say(f"{out} exists: resuming (only missing cases run)", err=True)
+    if args.scheduler not in (None, "local"):  # refused (within its 10 s) before anything is said or made
+        from harness.parallel import check_scheduler
+
+        check_scheduler(args.scheduler)
     say(f"sweep '{spec.name}': {spec.n_cases} cases into {out}", err=True)
     try:
         results = run_sweep(spec, out, workers, args.scheduler, args.quiet,
                             report=lambda text: say(text, err=True))
     except KeyboardInterrupt:
-        say(f"\ninterrupted: finished cases are stored in {out}; run the same command to resume", err=True)
+        stored = (f"finished cases are stored in {out}; run the same command to resume" if any((out / "parts").glob("*"))
+                  else "no case had finished")
+        say(f"\ninterrupted: {stored}", err=True)
         return 130
     table = summary_table(results)
     with output_set(out, ("summary.csv", "worst_cases.csv", "map_*.png")):  # the summaries of one gathering
