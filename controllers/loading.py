@@ -158,22 +158,25 @@ def _declaration(reference: str, param_sets) -> dict:
                                     "per_case": bool(getattr(p, "per_case", False))} for k, p in parameters.items()}}
 
 
-def declare(reference: str, param_sets=({},), log_path: str = os.devnull, time_limit_s: float | None = None) -> dict:
+def declare(reference: str, param_sets=({},), log_path: str = os.devnull, time_limit_s: float | None = None,
+            limit_name: str = "--time-limit-s") -> dict:
     """What a controller declares (name, description, equations, scenario, whether it has a loop_transfer, its
     parameters with defaults), checked by constructing it with each of ``param_sets``. A built-in is read here;
     outside code is loaded in a child process (harness.containment) with its output to ``log_path``, so nothing
     it does at import or construction reaches the harness: a refusal or its process's end is one sentence. The
-    child is killed past ``time_limit_s`` (default harness.containment.IDLE_LIMIT_S)."""
+    child is killed past ``time_limit_s`` (default harness.containment.IDLE_LIMIT_S), said naming ``limit_name``."""
     from controllers import BUILTIN_CONTROLLERS
     from harness.containment import IDLE_LIMIT_S, check_limit, run_contained
 
     check_limit(time_limit_s)
     if reference in BUILTIN_CONTROLLERS:
         return _declaration(reference, param_sets)
-    outcome = run_contained(_declaration, (reference, tuple(param_sets)), log_path=str(log_path),
-                            time_limit_s=IDLE_LIMIT_S if time_limit_s is None else time_limit_s)
+    limit = IDLE_LIMIT_S if time_limit_s is None else time_limit_s
+    outcome = run_contained(_declaration, (reference, tuple(param_sets)), log_path=str(log_path), time_limit_s=limit)
     if outcome.failure is None:
         return outcome.value
+    if outcome.timed_out:
+        raise HarnessError(f"Plug-in '{reference}' did not load within {limit_name} = {limit:g} s; give it more time.")
     if outcome.failure.startswith("HarnessError: "):
         raise HarnessError(outcome.failure.removeprefix("HarnessError: "))
     raise HarnessError(f"Plug-in '{reference}' failed to load: {outcome.failure}.")

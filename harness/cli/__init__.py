@@ -40,20 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for group in (run, analyse, tune, assess, clear, sweep, jsbsim, info, specs):
         group.add_parsers(sub)
-    _idle_limit_default(sub)
     return parser
-
-
-def _idle_limit_default(sub) -> None:
-    """--time-limit-s of margins, tune, crosscheck and clear (harness.cli.common's, an idle limit there) defaults to
-    harness.containment.IDLE_LIMIT_S; nothing once common gives that default itself."""
-    from harness.containment import CASE_TIME_LIMIT_S, IDLE_LIMIT_S
-
-    for parser in sub.choices.values():
-        for action in parser._actions:
-            if action.dest == "time_limit_s" and action.default == CASE_TIME_LIMIT_S != IDLE_LIMIT_S:
-                action.default = IDLE_LIMIT_S
-                action.help = (action.help or "").replace(f"default {CASE_TIME_LIMIT_S:g}", f"default {IDLE_LIMIT_S:g}")
 
 
 def _terminate(signum, frame):

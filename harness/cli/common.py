@@ -91,11 +91,11 @@ def progress_bar():
 def add_time_limit_option(parser) -> None:
     """--time-limit-s of a command that may run outside code: the wall time a case (and an outside controller's
     loading) may take before its process is stopped."""
-    from harness.containment import CASE_TIME_LIMIT_S
+    from harness.containment import IDLE_LIMIT_S
 
-    parser.add_argument("--time-limit-s", type=positive, default=CASE_TIME_LIMIT_S,
-                        help="with an outside controller: the wall time it may take to load or to fly a case before "
-                             f"the command stops it (default {CASE_TIME_LIMIT_S:g})")
+    parser.add_argument("--time-limit-s", type=positive, default=IDLE_LIMIT_S,
+                        help="with an outside controller: the wall time it may take to load, or go without starting "
+                             f"or flying a case, before the command stops it (default {IDLE_LIMIT_S:g})")
 
 
 def add_specs_option(parser) -> None:

@@ -346,21 +346,11 @@ def _controllers(entries, time_limit_s: float = CASE_TIME_LIMIT_S) -> tuple:
 
 
 def _declare(name: str, combinations: list[dict], time_limit_s: float) -> None:
-    """``controllers.loading.declare`` (outside code loaded and constructed in a child process), in a child that ends
-    after the spec's time limit: a plug-in that blocks at import or construction is refused then."""
-    from controllers import BUILTIN_CONTROLLERS
+    """``controllers.loading.declare`` (outside code loaded and constructed in a child process) within the spec's
+    time limit: a plug-in that blocks at import or construction is refused then."""
     from controllers.loading import declare
-    from harness.containment import run_contained
 
-    if name in BUILTIN_CONTROLLERS:
-        declare(name, combinations)
-        return
-    outcome = run_contained(declare, (name, combinations), time_limit_s=time_limit_s, daemon=False)
-    if outcome.failure is not None and outcome.failure.startswith("HarnessError: "):
-        _refuse(outcome.failure.removeprefix("HarnessError: "))
-    if outcome.failure is not None:
-        _refuse(f"Plug-in '{name}' did not load within sweep.time_limit_s = {time_limit_s:g} s; give it more time."
-                if outcome.timed_out else f"Plug-in '{name}' failed to load: {outcome.failure}.")
+    declare(name, combinations, time_limit_s=time_limit_s, limit_name="sweep.time_limit_s")
 
 
 def _points(section: dict) -> tuple:
