@@ -101,7 +101,7 @@ def test_argparse_errors_are_one_line(capsys):
         main(["run", "--dt-s", "fast"])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
-    assert "invalid float value: 'fast'" in err and err.count("\n") == 1
+    assert "argument --dt-s: 'fast' is not a number" in err and err.count("\n") == 1
 
 
 def _copy_tree(tmp_path):

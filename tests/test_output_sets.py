@@ -190,3 +190,23 @@ def test_a_set_that_cannot_be_staged_says_where(tmp_path):
     with pytest.raises(HarnessError, match=f"Cannot write into {blocker}"):
         with output_set(blocker / "out", ("*",)):
             pass
+
+
+@pytest.mark.parametrize("command", [
+    ["clear", "--controller", "ndi-pi", "--budget", "3"], ["run", "--duration-s", "1e-300"],
+    ["tune", "--controller", "ndi-pi", "--param", "Kp=2:1"], ["linear", "--point", "nowhere"],
+    ["crosscheck", "--point", "nowhere"], ["margins", "--controller", "ndi-pi", "--channel", "flaps"],
+], ids=lambda c: c[0])
+def test_a_refused_command_makes_no_out_folder(tmp_path, capsys, command):
+    out = tmp_path / "never_made" / "deeper"
+    assert main([*command, "--out", str(out)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1 and not (tmp_path / "never_made").exists()
+
+
+def test_a_refused_command_with_outside_code_makes_no_out_folder(tmp_path, capsys):
+    plug_in = tmp_path / "plug.py"
+    plug_in.write_text("from controllers.base import Controller\n\nclass P(Controller):\n    name = 'p'\n\n"
+                       "    def update(self, t, state, command):\n        return 0.0, 0.0, 0.0\n")
+    out = tmp_path / "never_made"
+    assert main(["run", "--controller", f"{plug_in}:P", "--duration-s", "1e-300", "--out", str(out)]) == 2
+    assert "shorter than the step" in capsys.readouterr().err and not out.exists()

@@ -10,6 +10,7 @@ command it runs in with one sentence and status 1.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -63,10 +64,9 @@ def outside_references(args) -> list[str]:
 CONTAINED_COMMANDS = ("run", "margins", "tune", "crosscheck", "clear")
 
 
-# the commands whose --out is a folder: checked before any work (harness.outputs.check_out_folder); a sweep's
-# is made by the sweep itself (an existing one is resumed), an assessment's at its end (staged beside it)
+# the commands whose --out is a folder: checked before any work (harness.outputs.check_out_folder), made only when
+# the command writes (its set, harness.outputs.output_set; a sweep's store; an assessment's folder, staged beside it)
 FOLDER_OUT_COMMANDS = ("run", "linear", "margins", "tune", "assess", "sweep", "crosscheck", "script", "clear")
-MADE_LATER = ("assess", "sweep")
 
 
 def _check_options(args) -> None:
@@ -78,7 +78,7 @@ def _check_options(args) -> None:
     if args.command in FOLDER_OUT_COMMANDS and getattr(args, "out", None) is not None:
         from harness.outputs import check_out_folder
 
-        check_out_folder(args.out, create=args.command not in MADE_LATER)
+        check_out_folder(args.out, create=False)  # made when the command writes (harness.outputs.output_set)
 
 
 # the options that name a file or a folder: made absolute before outside code runs (it may change the directory)
@@ -114,7 +114,10 @@ def _contained(args, references: list[str]) -> int:
     a log beside the outputs; the child's own words printed here, or one sentence if it died."""
     from harness import containment
 
-    out = getattr(args, "out", None)  # checked by _check_options, and made
+    out = getattr(args, "out", None)  # checked by _check_options
+    made = out is not None and not Path(out).exists()
+    if made:
+        Path(out).mkdir(parents=True)  # for the log; taken away again if the command is refused
     log = (Path(out) / "outside-code.log" if out
            else Path(tempfile.gettempdir()) / f"b747-harness-outside-code-{os.getpid()}.log")
     limit = getattr(args, "time_limit_s", None) or containment.IDLE_LIMIT_S
@@ -123,6 +126,11 @@ def _contained(args, references: list[str]) -> int:
     outcome, said, messages = containment.run_command(_dispatch, args, log, idle_limit_s=limit + grace)
     sys.stdout.write(said)
     sys.stderr.write(messages)
+    if made and outcome.failure is None and outcome.value == 2:  # refused: no folder of its making stays
+        with contextlib.suppress(OSError):
+            if log.exists() and log.stat().st_size == 0:
+                log.unlink()
+            Path(out).rmdir()
     if outcome.failure is None:
         return outcome.value
     which = ", ".join(f"'{name}'" for name in references)
