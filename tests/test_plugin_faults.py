@@ -416,3 +416,19 @@ def test_a_plug_in_hung_in_update_under_margins_is_stopped_within_a_generous_bou
                     "out")
     assert "ran past its wall-time limit" in _one_sentence(done, 1)
     assert time.monotonic() - start < 150  # the default limit was 300 s; this one is 2 s and 5 s of grace
+
+
+@pytest.mark.slow
+def test_a_plug_in_hung_in_update_under_assess_stops_its_cases_after_the_time_limit(tmp_path):
+    """assess --time-limit-s: an outside series that goes that long without a case or an update is stopped, its
+    cases controller-error saying when in the flight, and the assessment goes on (it used to wait 4 x 300 s)."""
+    import pandas as pd
+
+    start = time.monotonic()
+    done = _harness(tmp_path, "hang", "assess", "--controller", "faulty.py:Faulty", "--no-margins", "--quiet",
+                    "--time-limit-s", "3", "--out", "report")
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+    assert time.monotonic() - start < 240
+    metrics = pd.read_csv(tmp_path / "report" / "metrics.csv")
+    outside = metrics[metrics["controller"].str.contains("faulty", na=False)]
+    assert len(outside) == 4 and set(outside["status"]) == {"controller-error"}

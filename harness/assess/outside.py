@@ -17,6 +17,9 @@ from harness.results import Result
 
 # where outside code's output goes in an assessment (set by b747-harness assess; empty: nowhere)
 OUTSIDE_LOG: list = []
+# how long an outside series may go without starting a case or returning an update (assess --time-limit-s; empty:
+# harness.containment.IDLE_LIMIT_S): a plug-in that blocks is stopped then, its cases controller-error
+OUTSIDE_IDLE_LIMIT_S: list = []
 
 
 def outside_log() -> str:
@@ -28,7 +31,8 @@ def add_outside_campaign(reference: str, params: dict | None = None) -> str:
     points, q-step, beside the thesis's best (adaptive P-SMC); its name starts with 'outside:'."""
     from controllers.loading import declare
 
-    declare(reference, (dict(params or {}),))  # a broken plug-in or parameter refused now, in one sentence
+    # a broken plug-in or parameter refused now, in one sentence; one that blocks past the limit too
+    declare(reference, (dict(params or {}),), time_limit_s=OUTSIDE_IDLE_LIMIT_S[0] if OUTSIDE_IDLE_LIMIT_S else None)
     name = f"outside:{reference}"
     CAMPAIGNS[name] = Campaign(
         name, "-", f"Outside controller {reference} against the thesis's best, adaptive P-SMC, q-step",
@@ -69,12 +73,13 @@ def run_outside_series(series: Series, backend, seed: int) -> list[Result]:
     cases stop as controller-error, saying how it ended and when in the flight (the update it was in: the flight to
     then was lost with the process, so the data holds its first sample only)."""
     from controllers.loading import declare
-    from harness.containment import run_contained
+    from harness.containment import IDLE_LIMIT_S, run_contained
 
     clock = mmap.mmap(-1, 8)  # shared with the child
     clock[:8] = struct.pack("d", math.nan)
     outcome = run_contained(_simulate_timed, (backend, series, seed, clock), log_path=outside_log(),
-                            time_limit_s=CASE_TIME_LIMIT_S * len(series.points) + SERIES_GRACE_S)
+                            time_limit_s=CASE_TIME_LIMIT_S * len(series.points) + SERIES_GRACE_S,
+                            idle_limit_s=OUTSIDE_IDLE_LIMIT_S[0] if OUTSIDE_IDLE_LIMIT_S else IDLE_LIMIT_S)
     if not outcome.died:
         if outcome.failure is not None:
             raise HarnessError(f"Controller '{series.controller}' failed its series: {outcome.failure}.")

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from harness.cli.numbers import decimal, integer
 from harness.cli.common import (
-    add_params_options, add_specs_option, check_seed, controller_params, progress_bar, sheets_of,
+    add_params_options, add_specs_option, add_time_limit_option, check_seed, controller_params, progress_bar,
+    sheets_of,
 )
 from harness.errors import HarnessError
 from harness.console import say
@@ -14,7 +15,7 @@ from harness.console import say
 
 def cmd_assess(args) -> int:
     from harness.assess.campaigns import CAMPAIGNS, backend_factory
-    from harness.assess.outside import OUTSIDE_LOG, add_outside_campaign
+    from harness.assess.outside import OUTSIDE_IDLE_LIMIT_S, OUTSIDE_LOG, add_outside_campaign
     from harness.assess.claim_table import NOT_MEASURABLE
     from harness.assess.pipeline import assess
     from harness.assess.report import markdown_table
@@ -25,6 +26,7 @@ def cmd_assess(args) -> int:
     if params and len(args.controller or []) != 1:
         raise HarnessError("--param and --params set one controller's parameters: give it with one --controller.")
     names = args.campaign or ([] if args.controller else list(CAMPAIGNS))
+    OUTSIDE_IDLE_LIMIT_S[:] = [args.time_limit_s]
     for reference in args.controller or []:
         names.append(add_outside_campaign(reference, params))
     unknown = [n for n in names if n not in CAMPAIGNS]
@@ -115,4 +117,5 @@ def add_parsers(sub) -> None:
                              "more")
     add_specs_option(assess)
     add_params_options(assess)
+    add_time_limit_option(assess)
     assess.set_defaults(func=cmd_assess)
