@@ -242,6 +242,9 @@ def test_sweep_summaries_give_percentiles_worst_cases_and_readable_maps(tmp_path
         for q in (5, 95):  # numpy's percentiles of the cases, computed here independently
             assert row[f"p{q}_overshoot_pct"] == pytest.approx(np.nanpercentile(cases["overshoot_pct"], q))
         assert row["median_overshoot_pct"] == pytest.approx(np.nanmedian(cases["overshoot_pct"]))
+        ends = ["ok", "failed", "diverged", "outside_model", "nonfinite_command"]
+        assert row[ends].sum() == row["cases"] == len(cases)  # every case counted once, whatever its end
+        assert row["outside_model"] == (cases["status"] == "outside-model").sum()
     worst = pd.read_csv(out / "worst_cases.csv")
     assert len(worst) == 2 * 5  # two gains x five points
     for _, row in worst.iterrows():
@@ -251,3 +254,17 @@ def test_sweep_summaries_give_percentiles_worst_cases_and_readable_maps(tmp_path
             row["worst_overshoot_pct"], rel=1e-11)  # the CSV holds 12 significant figures
     maps = sorted(p.name for p in out.glob("map_*.png"))
     assert maps == ["map_do-smc-p_kp-1.0.png", "map_do-smc-p_kp-1.5.png"]
+
+
+def test_every_case_of_the_summary_is_counted_once_whatever_its_end():
+    """A NaN plug-in's cases (nonfinite-command) used to count as none of ok, failed or diverged."""
+    from harness.sweep.summary import summary_table
+
+    statuses = ["ok", "nonfinite-command", "nonfinite-command", "failed", "outside-model", "diverged"]
+    results = pd.DataFrame({"backend": "native", "controller": "p", "params": "{}", "scenario": "q-step",
+                            "key": [str(i) for i in range(6)], "status": statuses,
+                            **{c: np.nan for c in ("rise_time_s", "overshoot_pct", "settling_time_5pct_s",
+                                                   "steady_state_error_pct")}})
+    (row,) = summary_table(results).to_dict("records")
+    assert (row["cases"], row["ok"], row["nonfinite_command"], row["failed"], row["outside_model"], row["diverged"]) == (
+        6, 1, 2, 1, 1, 1)

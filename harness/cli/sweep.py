@@ -46,7 +46,9 @@ def cmd_sweep(args) -> int:
             worst_cases(results).to_csv(temporary, index=False, float_format=CSV_FLOAT_FORMAT)
         maps = envelope_maps(results, out)
     say(markdown_table(table))
-    say(f"{len(results)} cases ({int((results['status'] == 'failed').sum())} failed) in {out / 'results.parquet'}; "
+    ends = results["status"].value_counts()
+    said = ", ".join(f"{int(n)} {status}" for status, n in ends.items())
+    say(f"{len(results)} cases ({said}) in {out / 'results.parquet'}; "
           f"summary.csv, worst_cases.csv, {len(maps)} envelope map(s)")
     return 0
 

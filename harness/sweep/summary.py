@@ -26,14 +26,18 @@ GROUP = ["backend", "controller", "params", "scenario"]
 
 
 def summary_table(results: pd.DataFrame) -> pd.DataFrame:
-    """Per backend, controller and parameters: cases, failures, and the 5th, 50th and 95th percentile of
-    each metric (``median_*`` is the 50th)."""
+    """Per backend, controller and parameters: cases, how many ended each way (ok, failed, diverged, outside_model,
+    nonfinite_command: they add up to cases), and the 5th, 50th and 95th percentile of each metric (``median_*`` is
+    the 50th)."""
     results = results.assign(**{c: pd.to_numeric(results[c], errors="coerce") for c in SUMMARY_METRICS.values()
                                 if c in results})  # a metric no case has is all None: object dtype
     group = results.groupby(GROUP, sort=False)
     table = group.agg(cases=("key", "size"), ok=("status", lambda s: int((s == "ok").sum())),
                       failed=("status", lambda s: int((s == "failed").sum())),
                       diverged=("status", lambda s: int((s == "diverged").sum())),
+                      # the run's other ends (controller-error and timeout are a sweep's failed): every case counted once
+                      outside_model=("status", lambda s: int((s == "outside-model").sum())),
+                      nonfinite_command=("status", lambda s: int((s == "nonfinite-command").sum())),
                       median_rise_s=("rise_time_s", "median"), median_overshoot_pct=("overshoot_pct", "median"),
                       median_settling_5pct_s=("settling_time_5pct_s", "median"),
                       median_sse_pct=("steady_state_error_pct", "median"))
