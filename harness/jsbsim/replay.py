@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from harness.state import Surfaces
-from harness.jsbsim.xml_safety import check_script_use, refuse_entities, refuse_non_finite
+from harness.jsbsim.xml_safety import check_script_use, read_xml
 from harness import progress
 from harness.errors import HarnessError
 from harness.flight_points import FlightPoint
@@ -55,18 +55,7 @@ def validate_script(script: Path, out_dir: Path, root: Path | None = None) -> No
     infinity, asks for a step that is not in (0, 0.1] s (or sets simulation/dt anywhere else), a run longer than an
     hour, or names an output outside ``out_dir``; with ``root``, also one that does not ``<use>`` the root's aircraft
     from an initialisation file inside it (harness.jsbsim.xml_safety.check_script_use)."""
-    import xml.etree.ElementTree as ElementTree
-
-    try:
-        text = script.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise HarnessError(f"Cannot read the script {script}: {exc}.") from None
-    refuse_entities(script, text)
-    try:
-        tree = ElementTree.fromstring(text)
-    except (ElementTree.ParseError, RecursionError) as exc:
-        raise HarnessError(f"The script {script} is not well-formed XML: {exc}.") from None
-    refuse_non_finite(script, tree, "script")
+    tree = read_xml(script, "script")
     for run in tree.iter("run"):
         try:
             start, end, dt = (float(run.get(name, default)) for name, default in
