@@ -15,7 +15,7 @@ from harness.plant.actuators import Surfaces, actuator_specs
 from harness.plant.aircraft_data import DERIVATIVES, aircraft_dir, aircraft_root, default_schedule
 from harness.jsbsim.crosscheck import DEFAULT_CLOSED_LOOP, DEFAULT_POINTS, DEFAULT_SCENARIOS, compare_results, crosscheck
 from harness.errors import HarnessError
-from harness.flight_points import point_by_name, reference_condition
+from harness.flight_points import THESIS_POINTS, point_by_name, reference_condition
 from harness.jsbsim.backend import JSBSimBackend
 from harness.jsbsim.model import AIRCRAFT_FILE, FCS_FILE, aircraft_xml, fcs_xml
 from harness.jsbsim.properties import DERIVATIVE_PROPERTY
@@ -60,7 +60,7 @@ def test_generated_files_are_up_to_date():
     """One source of truth: regenerate with python -m harness.jsbsim.model / harness.jsbsim.scripts."""
     assert (aircraft_dir() / AIRCRAFT_FILE).read_text() == aircraft_xml()
     assert (aircraft_dir() / FCS_FILE).read_text() == fcs_xml()
-    for name in DEFAULT_POINTS:
+    for name in THESIS_POINTS:
         assert (aircraft_dir() / f"{init_file_name(name)}.xml").read_text() == init_xml(name)
         assert script_path(name).read_text() == script_xml(name)
 
@@ -85,7 +85,7 @@ class _Steps(Controller):
 
 
 @pytest.mark.parametrize("amplitude_deg", [0.5, 20.0, 60.0])  # linear, rate-limited, position-limited
-def test_jsbsim_actuators_are_the_bilinear_discretisation_with_limits(amplitude_deg):
+def test_jsbsim_actuators_are_the_held_command_discretisation_with_limits(amplitude_deg):
     a = amplitude_deg * RAD_PER_DEG
     point = point_by_name("cruise")
     result = simulate(JSBSimBackend(), _Steps(a, -a, a), scenario_by_name("trim-hold"), [point], 3.0)[0]
@@ -103,7 +103,7 @@ def test_jsbsim_actuators_are_the_bilinear_discretisation_with_limits(amplitude_
 
 
 def test_trim_holds_for_60_s_at_the_four_points():
-    points = [point_by_name(n) for n in DEFAULT_POINTS]
+    points = [point_by_name(n) for n in THESIS_POINTS]
     results = simulate(JSBSimBackend(), make_controller("none"), scenario_by_name("trim-hold"), points, 60.0)
     for point, result in zip(points, results):
         d = result.data
@@ -119,10 +119,10 @@ def test_trim_holds_for_60_s_at_the_four_points():
 
 
 @pytest.mark.slow
-def test_crosscheck_passes_at_the_four_points():
+def test_crosscheck_passes_at_the_default_points():
     points = [point_by_name(n) for n in DEFAULT_POINTS]
     cases, _ = crosscheck(points, DEFAULT_SCENARIOS)
-    assert len(cases) == 12
+    assert len(cases) == 3 * len(points) == 15
     failures = [(c["point"], c["scenario"], name, round(v["pct_diff"], 3))
                 for c in cases for name, v in c["signals"].items() if not v["pass"]]
     assert not failures
@@ -133,18 +133,18 @@ def test_crosscheck_passes_at_the_four_points():
         assert by_case[(point, "aileron-doublet")]["p_rad_s"]["excited"]
         assert by_case[(point, "rudder-doublet")]["r_rad_s"]["excited"]
         for name in ("q_rad_s", "theta_rad"):
-            assert by_case[(point, "elevator-doublet")][name]["pct_diff"] < 2.5
+            assert by_case[(point, "elevator-doublet")][name]["pct_diff"] < 0.5
 
 
-def test_closed_loop_tolerances_are_at_most_2_percent():
+def test_closed_loop_tolerances_are_1_percent_on_the_motion_and_2_on_the_surfaces():
     from harness.jsbsim.crosscheck import CLOSED_LOOP_TOLERANCES
 
-    held = ("q_rad_s", "p_rad_s", "r_rad_s", "theta_rad", "phi_rad", "elevator_rad", "aileron_rad", "rudder_rad")
-    assert all(CLOSED_LOOP_TOLERANCES[name].pct <= 2.0 for name in held)
+    assert all(CLOSED_LOOP_TOLERANCES[name].pct <= 1.0 for name in ("q_rad_s", "p_rad_s", "r_rad_s", "theta_rad", "phi_rad"))
+    assert all(CLOSED_LOOP_TOLERANCES[name].pct <= 2.0 for name in ("elevator_rad", "aileron_rad", "rudder_rad"))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("points", [DEFAULT_POINTS, ("0.6/12000", "0.82/33000", "FC6")],
+@pytest.mark.parametrize("points", [DEFAULT_POINTS, ("0.6/12000", "0.82/33000", "FC6", "FC9")],
                          ids=["four-points", "points-in-no-list"])
 def test_closed_loop_crosscheck_passes(points):
     from harness.assess.campaigns import points_of
@@ -188,7 +188,7 @@ def test_ixz_sign_against_a_roll_yaw_coupled_response(tmp_path):
         assert right["signals"][name]["pct_diff"] < 0.75 * wrong["signals"][name]["pct_diff"], name
 
 
-@pytest.mark.parametrize("point_name", DEFAULT_POINTS)
+@pytest.mark.parametrize("point_name", THESIS_POINTS)
 def test_every_script_runs_and_matches_the_native_plant(point_name):
     case, native, scripted = check_script(script_path(point_name))
     assert case["pass"], {k: v["pct_diff"] for k, v in case["signals"].items() if not v["pass"]}
@@ -197,7 +197,7 @@ def test_every_script_runs_and_matches_the_native_plant(point_name):
         assert case["signals"][name]["excited"]
 
 
-@pytest.mark.parametrize("point_name", DEFAULT_POINTS)
+@pytest.mark.parametrize("point_name", THESIS_POINTS)
 def test_every_script_runs_with_the_jsbsim_command_line_program(tmp_path, point_name):
     program = Path(sys.executable).parent / "jsbsim"
     if not program.exists():

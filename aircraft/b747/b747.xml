@@ -507,8 +507,8 @@
           <product><property>aero/derivatives/Lbeta_p</property><property>aero/beta-rad</property></product>
           <product><property>aero/derivatives/Lp_p</property><property>velocities/p-aero-rad_sec</property></product>
           <product><property>aero/derivatives/Lr_p</property><property>velocities/r-aero-rad_sec</property></product>
-          <product><property>aero/derivatives/Lda_p</property><property>fcs/aileron-pos-rad</property></product>
-          <product><property>aero/derivatives/Ldr_p</property><property>fcs/rudder-pos-rad</property></product>
+          <product><property>aero/derivatives/Lda_p</property><property>fcs/aileron-start-rad</property></product>
+          <product><property>aero/derivatives/Ldr_p</property><property>fcs/rudder-start-rad</property></product>
         </sum>
     </function>
     <function name="aero/primed/rdot-rad_sec2">
@@ -516,8 +516,8 @@
           <product><property>aero/derivatives/Nbeta_p</property><property>aero/beta-rad</property></product>
           <product><property>aero/derivatives/Np_p</property><property>velocities/p-aero-rad_sec</property></product>
           <product><property>aero/derivatives/Nr_p</property><property>velocities/r-aero-rad_sec</property></product>
-          <product><property>aero/derivatives/Nda_p</property><property>fcs/aileron-pos-rad</property></product>
-          <product><property>aero/derivatives/Ndr_p</property><property>fcs/rudder-pos-rad</property></product>
+          <product><property>aero/derivatives/Nda_p</property><property>fcs/aileron-start-rad</property></product>
+          <product><property>aero/derivatives/Ndr_p</property><property>fcs/rudder-start-rad</property></product>
         </sum>
     </function>
     <axis name="X">
@@ -530,7 +530,7 @@
             <product><property>aero/reference/q0-rad_sec</property><property>ic/w-fps</property></product>
           <product><property>aero/derivatives/Xu</property><property>aero/perturbation/u-fps</property></product>
           <product><property>aero/derivatives/Xw</property><property>aero/perturbation/w-fps</property></product>
-          <product><property>aero/derivatives/Xde</property><property>fcs/elevator-pos-rad</property></product>
+          <product><property>aero/derivatives/Xde</property><property>fcs/elevator-start-rad</property></product>
           </sum>
         </product>
       </function>
@@ -542,8 +542,8 @@
           <property>inertia/mass-slugs</property>
           <sum>
           <product><property>aero/derivatives/Ybeta</property><property>aero/beta-rad</property></product>
-          <product><property>aero/derivatives/Yda</property><property>fcs/aileron-pos-rad</property></product>
-          <product><property>aero/derivatives/Ydr</property><property>fcs/rudder-pos-rad</property></product>
+          <product><property>aero/derivatives/Yda</property><property>fcs/aileron-start-rad</property></product>
+          <product><property>aero/derivatives/Ydr</property><property>fcs/rudder-start-rad</property></product>
           </sum>
         </product>
       </function>
@@ -560,7 +560,7 @@
           <product><property>aero/derivatives/Zw</property><property>aero/perturbation/w-fps</property></product>
           <product><property>aero/derivatives/Zq</property><property>aero/perturbation/q-rad_sec</property></product>
           <product><property>aero/derivatives/Zwdot</property><property>accelerations/wdot-ft_sec2</property></product>
-          <product><property>aero/derivatives/Zde</property><property>fcs/elevator-pos-rad</property></product>
+          <product><property>aero/derivatives/Zde</property><property>fcs/elevator-start-rad</property></product>
           </sum>
         </product>
       </function>
@@ -584,7 +584,7 @@
           <product><property>aero/derivatives/Mw</property><property>aero/perturbation/w-fps</property></product>
           <product><property>aero/derivatives/Mq</property><property>aero/perturbation/q-rad_sec</property></product>
           <product><property>aero/derivatives/Mwdot</property><property>accelerations/wdot-ft_sec2</property></product>
-          <product><property>aero/derivatives/Mde</property><property>fcs/elevator-pos-rad</property></product>
+          <product><property>aero/derivatives/Mde</property><property>fcs/elevator-start-rad</property></product>
           </sum>
         </product>
       </function>

@@ -34,50 +34,48 @@ class SignalTolerance:
     floor: float  # excursion (signal units) below which the signal counts as not excited
 
 
-# Tolerances, as tight as the measured differences allow (docs/jsbsim.md, "Cross-check"): the remaining
-# differences come from JSBSim's Adams-Bashforth integration of accelerations one frame old
-# (including the one-frame-old w-dot in the Zwdot and Mwdot terms) against the native RK4, and, at
-# points that blend FC1/FC2 (approach), from JSBSim's fixed inertias in the coupling terms.
+# Tolerances, from the measured differences (docs/jsbsim.md, "Cross-check"; the twin's actuators exact for a command
+# held over the frame, harness.jsbsim.model): open loop at the four points, FC3, FC6, FC9 and two off-table points at
+# most 0.22 % (q), so 0.5 %; what remains is JSBSim's Adams-Bashforth integration of accelerations one frame old
+# (the one-frame-old w-dot in the Zwdot and Mwdot terms too) against the native RK4, and, at points that blend
+# FC1/FC2 (approach), JSBSim's fixed inertias in the coupling terms.
 TOLERANCES = {
-    "q_rad_s": SignalTolerance(2.0, 1e-4),
-    "theta_rad": SignalTolerance(1.0, 1e-4),
-    "u_fps": SignalTolerance(1.0, 0.05),
-    "alpha_rad": SignalTolerance(1.5, 1e-4),
+    "q_rad_s": SignalTolerance(0.5, 1e-4),
+    "theta_rad": SignalTolerance(0.5, 1e-4),
+    "u_fps": SignalTolerance(0.5, 0.05),
+    "alpha_rad": SignalTolerance(0.5, 1e-4),
     "altitude_ft": SignalTolerance(0.5, 1.0),
     "mach": SignalTolerance(0.5, 5e-4),  # a Mach change below 5e-4 (0.3 kt) is not an excitation
-    "p_rad_s": SignalTolerance(1.5, 1e-4),
-    "r_rad_s": SignalTolerance(1.5, 1e-4),
-    "phi_rad": SignalTolerance(1.0, 1e-4),
-    "beta_rad": SignalTolerance(1.0, 1e-4),
-    # JSBSim's Tustin filters against the continuous actuators, compared at mid-frame (aligned)
+    "p_rad_s": SignalTolerance(0.5, 1e-4),
+    "r_rad_s": SignalTolerance(0.5, 1e-4),
+    "phi_rad": SignalTolerance(0.5, 1e-4),
+    "beta_rad": SignalTolerance(0.5, 1e-4),
+    # JSBSim's surface (the mean of its frame's start and end) against the native one's mean over the frame: equal to
+    # rounding while no limit acts; a rate or position limit acts on JSBSim's frame-end samples and on the native
+    # continuous surface (a 20 deg elevator step, rate-limited, 1.75 %; a 20 deg aileron step 1.38 %)
     "elevator_rad": SignalTolerance(2.0, 1e-6),
     "aileron_rad": SignalTolerance(2.0, 1e-6),
     "rudder_rad": SignalTolerance(2.0, 1e-6),
 }
 SURFACE_SIGNALS = ("elevator_rad", "aileron_rad", "rudder_rad")
-# In a closed loop the controller feeds the integration differences back: rates and surfaces differ by up
-# to 1.9 % measured (docs/jsbsim.md; 0.3 % at a 0.002 s step, so integration, not latency: the backend's State
-# has none). Rates, attitudes and surfaces are held to 2 % at most. A roll manoeuvre changes Mach by
-# about 1e-3, a second-order effect of v and u whose integration differences reach 1.15 % of it.
-CLOSED_LOOP_TOLERANCES = {
-    **TOLERANCES,
-    **{name: SignalTolerance(2.0, 1e-4) for name in ("q_rad_s", "p_rad_s", "r_rad_s")},
-    **{name: SignalTolerance(2.0, 1e-5) for name in SURFACE_SIGNALS},
-    "mach": SignalTolerance(1.5, 5e-4),
-}
+# In a closed loop the controller feeds the integration differences back: at the same nine points every signal within
+# 0.68 % measured (aileron, ndi-lateral-p at M 0.6 / 12,000 ft; FC3's r 0.50 %, where the aileron rides its limit):
+# every rate, attitude and speed is held to 1 %, the surfaces to their 2 % (where a limit acts, above).
+CLOSED_LOOP_TOLERANCES = {name: SignalTolerance(1.0, tolerance.floor) for name, tolerance in TOLERANCES.items()}
+CLOSED_LOOP_TOLERANCES.update({name: SignalTolerance(2.0, 1e-5) for name in SURFACE_SIGNALS})
 # closed-loop cases of the default cross-check: (controller, scenario)
 DEFAULT_CLOSED_LOOP = (("do-smc-p", "q-step"), ("ndi-lateral-p", "p-step"))
-DEFAULT_POINTS = tuple(THESIS_POINTS)
+DEFAULT_POINTS = (*THESIS_POINTS, "FC3")  # FC3: the lateral closed loop rides the aileron limit
 DEFAULT_SCENARIOS = ("elevator-doublet", "aileron-doublet", "rudder-doublet")
 
 
 def aligned(native: np.ndarray, jsbsim: np.ndarray, shift_jsbsim: bool,
             frame_mean: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The two histories on common samples, as changes from their initial values. ``frame_mean`` (a surface):
-    JSBSim's surface is the value its flight-control system holds over the frame, its Tustin filter's answer
-    to the command held over that frame, which is the continuous surface at mid-frame to second order in the
-    step; the native plant's surface moves continuously, so JSBSim's sample k is compared with the native
-    surface's mean over the frame that ends there, (native[k - 1] + native[k]) / 2."""
+    JSBSim's surface is the mean of its flight-control system's surface at the start and at the end of the frame,
+    each exact for the command held over it (harness.jsbsim.model); the native plant's surface moves continuously,
+    so JSBSim's sample k is compared with the native surface's mean over the frame that ends there,
+    (native[k - 1] + native[k]) / 2."""
     if frame_mean:
         native = np.r_[native[:1], 0.5 * (native[:-1] + native[1:])]
     if shift_jsbsim:

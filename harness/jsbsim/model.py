@@ -22,40 +22,42 @@ for bit; tests fail if the XML and the data disagree. How the file expresses the
 - mass properties are fixed (FC3-FC10, 636,636 lb): JSBSim cannot change inertias at run time. Forces
   and moments are built from JSBSim's own mass and inertias, so the derivative accelerations are exact;
   only the inertia-coupling terms differ where the native plant interpolates mass (points that blend
-  FC1 or FC2, e.g. approach).
+  FC1 or FC2, e.g. approach);
+- the actuators are exact for the command held over a frame, as the native plant holds it over its step:
+  each transfer function discretised for a held command (zero-order hold, output at the end of the frame)
+  and written as the JSBSim filters whose Tustin images those are (filter_sections), so the file holds
+  for one frame time (``fcs/actuator-frame-dt-sec``; aircraft_root_for_step). The aerodynamics use the
+  surface at the start of the frame: JSBSim integrates the next frame with Adams-Bashforth 2, which carries
+  it to the middle of the frame, where the native plant's RK4 has it on average.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from harness.jsbsim.properties import (
-    ALTITUDE_PROPERTY, COMMAND_PROPERTIES, DERIVATIVE_PROPERTY, MACH_PROPERTY, POSITION_PROPERTIES, Q0,
+    ALTITUDE_PROPERTY, COMMAND_PROPERTIES, DERIVATIVE_PROPERTY, MACH_PROPERTY, Q0,
     RUDDER_LIMIT_PROPERTY, THETA0, U0, W0,
 )
 from harness.plant.actuators import SURFACES, actuator_specs
 from harness.plant.aircraft_data import (
-    DERIVATIVES,
-    ScheduleTable,
-    aircraft_dir,
-    default_schedule,
-    load_conditions,
+    AIRCRAFT_NAME, DERIVATIVES, ScheduleTable, aircraft_dir, aircraft_root, default_schedule, load_conditions,
     read_rudder_limit_schedule,
 )
+from harness.plant.native import DEFAULT_DT_S
 from harness.units import EARTH_RADIUS_M, FT_PER_M, G0_FPS2
 from harness.console import say
 from harness.outputs import whole
 
 AIRCRAFT_FILE = "b747.xml"
 FCS_FILE = "Systems/b747-fcs.xml"  # JSBSim looks for <system file> in the aircraft's Systems/
+STEP_PROPERTY = "fcs/actuator-frame-dt-sec"  # the frame time the FCS file was generated for
 EARTH_RADIUS_FT = EARTH_RADIUS_M * FT_PER_M
 GM_FT3_S2 = G0_FPS2 * EARTH_RADIUS_FT**2
-
-
-
 
 
 def _number(x: float) -> str:
@@ -92,7 +94,7 @@ def _terms(pairs: list[tuple[str, str]]) -> str:
 U, W, Q = "aero/perturbation/u-fps", "aero/perturbation/w-fps", "aero/perturbation/q-rad_sec"
 P, R, BETA = "velocities/p-aero-rad_sec", "velocities/r-aero-rad_sec", "aero/beta-rad"
 WDOT = "accelerations/wdot-ft_sec2"
-DE, DA, DR = POSITION_PROPERTIES
+DE, DA, DR = (f"fcs/{s}-start-rad" for s in SURFACES)
 MASS = "inertia/mass-slugs"
 # gravity of the sphere at the current altitude, GM / (R + h)^2: JSBSim's own value, computed here from
 # the position so that it is current even in the first evaluation at run_ic (JSBSim's
@@ -248,56 +250,100 @@ def aircraft_xml(schedule: ScheduleTable | None = None) -> str:
 """
 
 
-def _filter_xml(name: str, input_property: str, numerator, denominator, indent: str) -> str:
-    """A second_order_filter (all six coefficients written: a missing one crashes JSBSim)."""
-    num = [0.0] * (3 - len(numerator)) + list(numerator)
-    den = [0.0] * (3 - len(denominator)) + list(denominator)
-    coefficients = "".join(f"<c{i + 1}>{_number(v)}</c{i + 1}>" for i, v in enumerate(num + den))
-    return (f'{indent}<second_order_filter name="{name}">\n{indent}  <input>{input_property}</input>\n'
-            f"{indent}  {coefficients}\n{indent}</second_order_filter>\n")
+def _padded(polynomial, degree: int) -> np.ndarray:
+    polynomial = np.atleast_1d(np.asarray(polynomial, dtype=float))
+    return np.r_[np.zeros(degree + 1 - len(polynomial)), polynomial]
 
 
-def _rudder_split(numerator, denominator) -> tuple[float, tuple[float, ...], tuple[float, ...]]:
-    """Third order = lag a/(s + a) (the real pole) in cascade with N(s) / (a D2(s))."""
-    poles = np.roots(denominator)
-    real_pole = poles[np.argmin(np.abs(poles.imag))].real
-    a = -real_pole
-    quadratic = np.real(np.poly(poles[np.abs(poles - real_pole) > 1e-9]))
-    return a, tuple(numerator), tuple(a * quadratic)
+def bilinear_preimage(numerator_z, denominator_z, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The continuous transfer function (descending powers of s, constant term of the denominator 1) whose
+    bilinear (Tustin) image at dt_s is numerator_z / denominator_z (descending powers of z, one degree n):
+    z = (1 + s dt/2) / (1 - s dt/2) substituted and both sides multiplied by (1 - s dt/2)^n."""
+    n = len(denominator_z) - 1
+    plus, minus = np.poly1d([dt_s / 2, 1.0]), np.poly1d([-dt_s / 2, 1.0])
+    numerator, denominator = (_padded(sum(float(b) * plus ** (n - k) * minus ** k for k, b in enumerate(_padded(c, n))).coeffs, n)
+                              for c in (numerator_z, denominator_z))
+    return numerator / denominator[-1], denominator / denominator[-1]
 
 
-def fcs_xml(rudder_variant: str = "thesis") -> str:
+def held_command_response(numerator, denominator, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The actuator exact for a command held over a frame of dt_s, output the surface at the END of the frame
+    that set it: x_{j+1} = Ad x_j + Bd u_j, y_j = C x_{j+1} (z times the zero-order hold); gain at rest exact."""
+    from scipy import signal
+
+    a, b, c, d = signal.tf2ss(numerator, denominator)
+    ad, bd = signal.cont2discrete((a, b, c, d), dt_s, method="zoh")[:2]
+    numerator_z, denominator_z = signal.ss2tf(ad, bd, c @ ad, c @ bd)
+    return numerator_z[0] * (numerator[-1] / denominator[-1]) * np.sum(denominator_z) / np.sum(numerator_z[0]), denominator_z
+
+
+def filter_sections(numerator, denominator, dt_s: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """JSBSim filters in cascade, (element, numerator, denominator in s), whose Tustin images at dt_s multiply
+    to held_command_response exactly: one second_order_filter up to second order; the rudder's third
+    factored in z, a lead_lag_filter for the discrete lag (1 - p) z / (z - p) of the real pole p (the
+    response's zero at z = 0), then a second_order_filter for the rest."""
+    numerator_z, denominator_z = held_command_response(numerator, denominator, dt_s)
+    numerator_z, denominator_z = numerator_z / denominator_z[0], denominator_z / denominator_z[0]
+    scale = denominator[-1] / denominator[0]  # the second-order filter's c6 the transfer function's constant term
+    if len(denominator_z) <= 3:
+        return [("second_order_filter", *(scale * c for c in bilinear_preimage(_padded(numerator_z, 2), denominator_z, dt_s)))]
+    poles = np.roots(denominator_z)
+    pole = poles[np.argmin(np.abs(poles.imag))].real
+    quadratic, _ = np.polydiv(denominator_z, [1.0, -pole])
+    lag = (np.array([1.0 - pole, 0.0]), np.array([1.0, -pole]))
+    rest = (_padded(numerator_z[:-1], 2) / (1.0 - pole), quadratic)  # numerator_z / z (its last term is 0)
+    return [("lead_lag_filter", *bilinear_preimage(*lag, dt_s)),
+            ("second_order_filter", *(scale * c for c in bilinear_preimage(*rest, dt_s)))]
+
+
+def _filter_xml(element: str, name: str, input_property: str, numerator, denominator, indent: str) -> str:
+    """A lead_lag_filter or second_order_filter, every coefficient written (a missing one crashes JSBSim)."""
+    order = 1 if element == "lead_lag_filter" else 2
+    values = [*_padded(numerator, order), *_padded(denominator, order)]
+    coefficients = "".join(f"<c{i + 1}>{_number(v)}</c{i + 1}>" for i, v in enumerate(values))
+    return (f'{indent}<{element} name="{name}">\n{indent}  <input>{input_property}</input>\n'
+            f"{indent}  {coefficients}\n{indent}</{element}>\n")
+
+
+def fcs_xml(rudder_variant: str = "thesis", dt_s: float = DEFAULT_DT_S) -> str:
     specs = actuator_specs(rudder_variant)
     vc_kts, limit_rad = read_rudder_limit_schedule()
     schedule_rows = "\n".join(f"            {_number(v)} {_number(lim)}" for v, lim in zip(vc_kts, limit_rad))
     channels = []
     for surface in SURFACES:
         spec = specs[surface]
-        cmd, pos = f"fcs/{surface}-cmd-rad", f"fcs/{surface}-pos-rad"
+        cmd, clipped, start, end = (f"fcs/{surface}-{x}-rad" for x in ("cmd", "cmd-clipped", "start", "end"))
         if spec.position_limit_rad is None:
             low, high = "fcs/rudder-limit-neg-rad", RUDDER_LIMIT_PROPERTY
         else:
             low, high = _number(-spec.position_limit_rad), _number(spec.position_limit_rad)
-        body = (f'      <pure_gain name="fcs/{surface}-cmd-clipped-rad">\n        <input>{cmd}</input>\n'
+        body = (f'      <pure_gain name="{clipped}">\n        <input>{cmd}</input>\n'
                 f"        <gain>1</gain>\n        <clipto><min>{low}</min><max>{high}</max></clipto>\n"
-                f"      </pure_gain>\n")
-        filtered = f"fcs/{surface}-filtered-rad"
-        if len(spec.denominator) == 4:
-            a, numerator, denominator = _rudder_split(spec.numerator, spec.denominator)
-            body += (f'      <lag_filter name="fcs/{surface}-lag-rad">\n        <input>fcs/{surface}-cmd-clipped-rad</input>\n'
-                     f"        <c1>{_number(a)}</c1>\n      </lag_filter>\n")
-            body += _filter_xml(filtered, f"fcs/{surface}-lag-rad", numerator, denominator, "      ")
-        else:
-            body += _filter_xml(filtered, f"fcs/{surface}-cmd-clipped-rad", spec.numerator, spec.denominator, "      ")
-        body += (f'      <actuator name="{pos}">\n        <input>{filtered}</input>\n'
+                f"      </pure_gain>\n      <!-- the surface at the start of this frame: the end of the last one -->\n"
+                f'      <pure_gain name="{start}">\n        <input>{end}</input>\n        <gain>1</gain>\n      </pure_gain>\n')
+        sections = filter_sections(spec.numerator, spec.denominator, dt_s)
+        source = clipped
+        for i, (element, numerator, denominator) in enumerate(sections):
+            name = f"fcs/{surface}-filtered-rad" if i == len(sections) - 1 else f"fcs/{surface}-lag-rad"
+            body += _filter_xml(element, name, source, numerator, denominator, "      ")
+            source = name
+        body += (f'      <actuator name="{end}">\n        <input>{source}</input>\n'
                  f"        <rate_limit>{_number(spec.rate_limit_rad_s)}</rate_limit>\n"
-                 f"        <clipto><min>{low}</min><max>{high}</max></clipto>\n      </actuator>\n")
+                 f"        <clipto><min>{low}</min><max>{high}</max></clipto>\n      </actuator>\n"
+                 f'      <fcs_function name="fcs/{surface}-pos-rad">\n        <function><product><value>0.5</value>'
+                 f"<sum><property>{start}</property><property>{end}</property></sum></product></function>\n"
+                 f"      </fcs_function>\n")
         channels.append(f'    <channel name="{surface}">\n{body}    </channel>\n')
     declarations = "".join(f'  <property value="0">{p}</property>\n' for p in COMMAND_PROPERTIES)
+    declarations += f'  <property value="{_number(dt_s)}">{STEP_PROPERTY}</property>\n'
     return f"""<?xml version="1.0"?>
 <!-- GENERATED by `python -m harness.jsbsim.model` from aircraft/b747/actuators.csv and
-     rudder_limit_schedule.csv: do not edit by hand. Thesis section 7.2, Table 7.1: each surface is
-     command clip, transfer function (Tustin), 60 deg/s rate limit, position clip. Commands and
+     rudder_limit_schedule.csv for a frame of {_number(dt_s)} s: do not edit by hand. Thesis section 7.2,
+     Table 7.1: each surface is command clip, transfer function, 60 deg/s rate limit, position clip. The
+     filters' coefficients are those whose Tustin images are the transfer function discretised exactly
+     for a command held over the frame (exact at this frame time only); X-end-rad is the surface at the
+     end of the frame, X-start-rad at its start (what the aerodynamics use: JSBSim's Adams-Bashforth
+     integration in the next frame carries it to mid-frame), X-pos-rad their mean. Commands and
      positions are perturbations from trim, rad. -->
 <system name="b747-fcs">
 {declarations}  <channel name="rudder-limit">
@@ -321,17 +367,32 @@ def fcs_xml(rudder_variant: str = "thesis") -> str:
 """
 
 
-def write_aircraft(directory: Path | None = None) -> list[Path]:
+def write_aircraft(directory: Path | None = None, dt_s: float = DEFAULT_DT_S) -> list[Path]:
     directory = aircraft_dir() if directory is None else Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, text in ((AIRCRAFT_FILE, aircraft_xml()), (FCS_FILE, fcs_xml())):
+    for name, text in ((AIRCRAFT_FILE, aircraft_xml()), (FCS_FILE, fcs_xml(dt_s=dt_s))):
         path = directory / name
         path.parent.mkdir(exist_ok=True)
         with whole(path) as temporary:
             temporary.write_text(text)
         written.append(path)
     return written
+
+
+def aircraft_root_for_step(dt_s: float) -> Path:
+    """A JSBSim root whose actuators are exact at a frame of dt_s: the packaged one at DEFAULT_DT_S, else one
+    written for dt_s into the user's cache (B747_HARNESS_CACHE, default ~/.cache/b747-harness), kept while it is
+    what the data gives."""
+    if float(dt_s) == DEFAULT_DT_S:
+        return aircraft_root()
+    cache = Path(os.environ.get("B747_HARNESS_CACHE") or Path.home() / ".cache" / "b747-harness")
+    root = cache / "jsbsim" / f"dt-{float(dt_s)!r}"
+    directory = root / "aircraft" / AIRCRAFT_NAME
+    if not all((directory / name).is_file() and (directory / name).read_text() == text
+               for name, text in ((AIRCRAFT_FILE, aircraft_xml()), (FCS_FILE, fcs_xml(dt_s=dt_s)))):
+        write_aircraft(directory, dt_s)
+    return root
 
 
 if __name__ == "__main__":
