@@ -245,3 +245,21 @@ def test_ctrl_c_at_the_terminal_ends_a_sweep_on_a_local_cluster_in_its_sentence_
     lines = [line for line in err.splitlines() if line.strip()]
     assert process.returncode == 130 and "Traceback" not in err and "Error" not in err, err
     assert lines[-1].startswith("interrupted: finished cases are stored in") and len(lines) == 2, err
+
+
+def test_a_lost_share_inside_the_clearance_s_search_is_its_sentence_not_scipy_s(monkeypatch):
+    """scipy's optimiser re-raises its objective's errors as a RuntimeError ("The map-like callable ..."): the
+    share's one sentence comes out as itself (harness.errors.said_through), from clear's search and tune's."""
+    from harness.assess import clearance
+    from harness.errors import HarnessError
+    from harness.scenarios import scenario_by_name
+
+    def lost(*args, **kwargs):
+        raise HarnessError("Share 1 of 2 of the work failed: its process was killed by signal SIGKILL twice.")
+
+    monkeypatch.setattr(clearance, "evaluate", lost)
+    criteria = clearance.resolve_criteria("overshoot_ss_pct", "q-step")
+    with pytest.raises(HarnessError, match="Share 1 of 2") as raised:
+        clearance.search(lambda: None, clearance.Space((0.5, 0.8), (20000.0, 30000.0)), scenario_by_name("q-step"), 20, 0,
+                         criteria)
+    assert raised.value.__cause__ is None and raised.value.__suppress_context__

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from harness.errors import said_through
 from harness.flight_points import FlightPoint
 from harness.specs import Case, builtin_sheets, grade_case, grade_values
 
@@ -328,9 +329,10 @@ def search(make_controller, space: Space, scenario, budget: int, seed: int, name
             return np.array([objective_margin(r["margins"].get(criterion.name)) for r in flown])
 
         seed_k = (seed + k) % 2**32
-        differential_evolution(objective, bounds, maxiter=generations, seed=seed_k, vectorized=True,
-                               updating="deferred", polish=False, tol=0.0,
-                               init=_first_generation(bounds, members, seed_k))
+        with said_through():  # a lost share's sentence, not scipy's RuntimeError around it
+            differential_evolution(objective, bounds, maxiter=generations, seed=seed_k, vectorized=True,
+                                   updating="deferred", polish=False, tol=0.0,
+                                   init=_first_generation(bounds, members, seed_k))
         if not criterion.margins:
             found = worst(records, criterion.name)
             centre = found["case"] if found is not None else space.case(np.mean(np.array(bounds), axis=1))

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from harness import progress
-from harness.errors import HarnessError
+from harness.errors import HarnessError, said_through
 from harness.units import parse_number
 from harness.flight_points import FlightPoint
 from harness.parallel import cores, map_forked, shares
@@ -244,9 +244,10 @@ def tune(make_controller, make_backend, bounds: dict[str, tuple[float, float]], 
         return costs
 
     inside = all(low <= x0[i] <= high for i, (low, high) in enumerate(bounds.values()))
-    solution = differential_evolution(objective, list(bounds.values()), popsize=population, maxiter=generations,
-                                      seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
-                                      x0=x0 if inside else None)
+    with said_through():  # a lost share's sentence, not scipy's RuntimeError around it
+        solution = differential_evolution(objective, list(bounds.values()), popsize=population, maxiter=generations,
+                                          seed=seed, vectorized=True, updating="deferred", polish=False, tol=0.0,
+                                          x0=x0 if inside else None)
     if default_cost is None:  # outside the bounds: not a member of any generation
         default_cost = float(costs_of(x0[:, None])[0])
     best_cost = float(solution.fun)
