@@ -276,7 +276,9 @@ def dask_client(scheduler: str, workers: int) -> Iterator:
         if scheduler == "local":
             cluster = _local_cluster(workers)
         try:
-            client = Client(cluster if cluster is not None else scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+            client = _client_within(Client, cluster if cluster is not None else scheduler, scheduler)
+        except HarnessError:
+            raise
         except Exception as exc:
             raise HarnessError(f"Cannot reach the Dask scheduler at {scheduler} within {SCHEDULER_TIMEOUT_S:g} s "
                                f"({type(exc).__name__}: {_first_line(exc)}); {ACCEPTED}.") from None
@@ -294,6 +296,29 @@ def dask_client(scheduler: str, workers: int) -> Iterator:
         raise
     finally:
         _close(client, [cluster] if cluster is not None else [c for c in list(instances) if c not in before], quiet)
+
+
+def _client_within(client_type, target, scheduler: str):
+    """``client_type(target)`` made in a thread of its own and waited for SCHEDULER_TIMEOUT_S (and a little): Dask's
+    own timeout does not cover the handshake after the connection, where a scheduler that greeted once and then
+    stalls would hold the command for ever."""
+    made: list = []
+
+    def make():
+        try:
+            made.append(client_type(target, timeout=f"{SCHEDULER_TIMEOUT_S:g}s"))
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
+            made.append(exc)
+
+    thread = threading.Thread(target=make, daemon=True, name="b747-dask-client")
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT_S + 5.0)
+    if not made:
+        raise HarnessError(f"The Dask scheduler at {scheduler} did not finish its handshake within "
+                           f"{SCHEDULER_TIMEOUT_S:g} s; {ACCEPTED}.")
+    if isinstance(made[0], BaseException):
+        raise made[0]
+    return made[0]
 
 
 def _close(client, clusters: list, quiet: bool) -> None:

@@ -263,3 +263,34 @@ def test_a_lost_share_inside_the_clearance_s_search_is_its_sentence_not_scipy_s(
         clearance.search(lambda: None, clearance.Space((0.5, 0.8), (20000.0, 30000.0)), scenario_by_name("q-step"), 20, 0,
                          criteria)
     assert raised.value.__cause__ is None and raised.value.__suppress_context__
+
+
+class _GreetsOnce(Server):
+    """Greets the first connection as a scheduler does (what check_scheduler reads), then stalls on every other."""
+
+    def _serve(self):
+        first = True
+        while True:
+            try:
+                connection, _ = self.sock.accept()
+            except OSError:
+                return
+            self.connections.append(connection)
+            if first:
+                connection.sendall(dask_greeting())
+                first = False
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_greets_and_then_stalls_is_refused_within_the_documented_time():
+    from harness.parallel import SCHEDULER_TIMEOUT_S, dask_client
+
+    server = _GreetsOnce()
+    try:
+        def connect():
+            with dask_client(server.address, 1):
+                pass
+        message = refused(connect, limit_s=SCHEDULER_TIMEOUT_S + 20.0)
+    finally:
+        server.stop()
+    assert "did not finish its handshake" in message and server.address in message
