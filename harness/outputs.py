@@ -7,7 +7,9 @@
   failure or a signal leaves the previous file or none);
 - a command's files one set (``output_set``): staged in a hidden folder inside the output folder and moved into
   place together at the end, the earlier set's files that the new one does not write removed, so a folder
-  never holds files of two runs; a failed or interrupted command leaves the earlier set as it was. SIGTERM and
+  never holds files of two runs of one command (of one run's stem); a failed or interrupted command leaves the
+  earlier set as it was. Two commands that share files' names (tune's and clear's history.csv) are two sets:
+  give them two folders. SIGTERM and
   Ctrl-C wait for the moves (microseconds); a SIGKILL among them is finished by the next command writing there;
 - a report's whole folder staged and moved into place at the end (``staged_folder``);
 - files and folders follow the umask, as any other program's would; debris of a killed command (its hidden

@@ -35,7 +35,7 @@ from harness.errors import HarnessError
 from harness.flight_points import FlightPoint, named_points
 from harness.plant.actuators import actuator_specs, max_step_s
 from harness.plant.native import DEFAULT_DT_S
-from harness.plant.uncertainty import refusal as uncertainty_refusal
+from harness.plant import uncertainty as plant_uncertainty
 from harness.runner import CASE_TIME_LIMIT_S, MAX_DURATION_S
 from harness.scenarios import SCENARIOS
 from harness.state import STATE_FIELDS
@@ -263,7 +263,7 @@ def parse_spec(data: dict, text: str = "") -> SweepSpec:
         _refuse(f"uncertainty.method = {method!r} is not accepted; use one of {', '.join(METHODS)}.")
     derivatives = _table(uncertainty.get("derivatives", {}), "uncertainty.derivatives")
     for quantity, fraction in derivatives.items():
-        why = uncertainty_refusal(quantity)  # each accepted quantity moves the plant (harness.plant.uncertainty)
+        why = plant_uncertainty.refusal(quantity)  # each accepted quantity moves the plant (harness.plant.uncertainty)
         if why:
             _refuse(f"uncertainty.derivatives names '{quantity}', which {why}.")
         if not (_is_number(fraction) and 0 <= fraction < 1):
