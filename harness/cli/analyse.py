@@ -132,8 +132,9 @@ def cmd_margins(args) -> int:
         from harness.containment import run_contained
 
         outcome = run_contained(find)
-        if outcome.failure is not None:
-            raise HarnessError(f"Controller '{args.controller}' stopped the margin search: {outcome.failure}.")
+        if outcome.failure is not None:  # its own sentence where it refused, else what ended it
+            failure = outcome.failure.removeprefix("HarnessError: ").rstrip(".")
+            raise HarnessError(f"Controller '{args.controller}' stopped the margin search: {failure}.")
         figures = outcome.value
     progress.finish("margin search done")
     report = {"point": {"name": point.name, "mach": point.mach, "altitude_ft": point.altitude_ft},
