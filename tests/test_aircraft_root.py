@@ -54,7 +54,7 @@ def test_a_pipe_or_a_link_to_a_device_is_not_read(root):
     _refused(root, "pipe.xml is not a regular file")
     (systems / "pipe.xml").unlink()
     (systems / "zero.xml").symlink_to("/dev/zero")
-    _refused(root, "zero.xml is not a regular file")
+    _refused(root, "zero.xml is a link to /dev/zero, outside the aircraft root")
 
 
 def test_what_library_code_writes_to_the_descriptor_never_reaches_the_command_s_output(tmp_path):

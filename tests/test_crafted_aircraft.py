@@ -198,3 +198,15 @@ def test_the_packaged_aircraft_passes_with_its_mass_as_jsbsim_reads_it():
 
     assert plausible_mass()["weight-lbs"] == (564032.0, 636636.0, "lb")
     assert _validate(aircraft_root()) == aircraft_root().resolve()
+
+
+@pytest.mark.parametrize("name", ["init_climb.xml", "Systems/b747-fcs.xml"])
+def test_a_file_of_the_root_that_links_outside_it_is_refused(root, tmp_path, name):
+    """Links are followed by JSBSim: one leading outside the root is a way round the file= check."""
+    outside = tmp_path / "elsewhere.xml"
+    target = root / "aircraft" / "b747" / name
+    outside.write_text(target.read_text())
+    target.unlink()
+    target.symlink_to(outside)
+    with pytest.raises(HarnessError, match=r"is a link to .*elsewhere.xml, outside the aircraft root"):
+        _validate(root)

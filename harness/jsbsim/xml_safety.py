@@ -175,6 +175,9 @@ def validate_aircraft_root(root: Path) -> Path:
         if path in seen:
             continue
         seen.add(path)
+        if not path.resolve().is_relative_to(root):  # a link: JSBSim would read the file it leads to
+            raise HarnessError(f"The aircraft file {path} is a link to {path.resolve()}, outside the aircraft root "
+                               f"{root}; copy the file into the root.")
         tree = read_xml(path, numbers=path != aircraft_file)
         if path == aircraft_file:  # its mass balance first, in its own words
             check_mass_balance(path, tree)
