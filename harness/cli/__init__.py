@@ -126,16 +126,17 @@ def _contained(args, references: list[str]) -> int:
     outcome, said, messages = containment.run_command(_dispatch, args, log, idle_limit_s=limit + grace)
     sys.stdout.write(said)
     sys.stderr.write(messages)
-    if made and outcome.failure is None and outcome.value == 2:  # refused: no folder of its making stays
-        with contextlib.suppress(OSError):
-            if log.exists() and log.stat().st_size == 0:
-                log.unlink()
+    with contextlib.suppress(OSError):  # a log of nothing is no file, and a folder made for it alone no folder
+        if log.exists() and log.stat().st_size == 0:
+            log.unlink()
+        if made and not any(Path(out).iterdir()):
             Path(out).rmdir()
     if outcome.failure is None:
         return outcome.value
     which = ", ".join(f"'{name}'" for name in references)
+    printed = f"what it printed is in {log}" if log.exists() else "it printed nothing"
     say(f"b747-harness: error: the outside controller {which} ended the {args.command} command: {outcome.failure}; "
-        f"nothing more was written, and what it printed is in {log}.", err=True)
+        f"nothing more was written, and {printed}.", err=True)
     return 1
 
 
