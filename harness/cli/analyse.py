@@ -77,7 +77,8 @@ def cmd_plot(args) -> int:
     paths = [Path(p) for p in args.runs]
     missing = [p for p in paths if not p.is_file()]
     if missing:
-        raise HarnessError(f"Run file {missing[0]} does not exist; give the CSVs that run (or sweep histories) wrote.")
+        what = "is not a regular file" if missing[0].exists() else "does not exist"
+        raise HarnessError(f"Run file {missing[0]} {what}; give the CSVs that run (or sweep histories) wrote.")
     out = Path(args.out)
     if out.suffix.lower() not in PLOT_FORMATS:
         raise HarnessError(f"--out {args.out} is not a figure file; give a name ending {', '.join(PLOT_FORMATS)}.")

@@ -90,7 +90,8 @@ def run_jsbsim_script(script: Path, root: Path, out_dir: Path) -> pd.DataFrame:
 
     script = Path(script).resolve()
     if not script.is_file():
-        raise HarnessError(f"No script file {script}.")
+        raise HarnessError(f"The script {script} is not a regular file; give a JSBSim script file." if script.exists()
+                           else f"No script file {script}.")
     root = validate_aircraft_root(root)
     validate_script(script, out_dir, root)
     out_dir.mkdir(parents=True, exist_ok=True)
