@@ -220,8 +220,10 @@ def handling_qualities_chart(card: pd.DataFrame, category: str, points: list[str
     ax.set_title(f"MIL-F-8785C Class III, Category {category} ({', '.join(points)}; n/alpha {n_alpha:.3g} g/rad): "
                  f"{title}{note}", fontsize=11)
     ax.add_artist(level_legend(ax, loc="upper left", fontsize="small", title="region"))
-    # the series legend stays the axes' own, so that the layout makes room for it beside the chart
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", title="series (point: cl, cr, de, ap)")
+    # the series legend stays the axes' own, so that the layout makes room for it beside the chart (none when no
+    # series has a point to draw, as when every case of an outside controller failed)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", title="series (point: cl, cr, de, ap)")
     fig.tight_layout()
     save_figure(fig, path, dpi=150)
     return path
