@@ -48,12 +48,13 @@ def dask_greeting() -> bytes:
 
 
 class Server:
-    """A local TCP server that accepts and then, per connection, stays silent, sends ``reply`` or closes."""
+    """A local TCP server that accepts and then, per connection, stays silent, sends ``reply`` or closes; ``once``:
+    replies to the first connection only, and stays silent on the others."""
 
-    def __init__(self, reply: bytes | None = None, close: bool = False):
+    def __init__(self, reply: bytes | None = None, close: bool = False, once: bool = False):
         self.sock = socket.create_server(("127.0.0.1", 0))
         self.address = f"tcp://127.0.0.1:{self.sock.getsockname()[1]}"
-        self.reply, self.close, self.connections = reply, close, []
+        self.reply, self.close, self.once, self.connections = reply, close, once, []
         threading.Thread(target=self._serve, daemon=True).start()
 
     def _serve(self):
@@ -63,7 +64,7 @@ class Server:
             except OSError:
                 return
             self.connections.append(connection)
-            if self.reply is not None:
+            if self.reply is not None and not (self.once and len(self.connections) > 1):
                 connection.sendall(self.reply)
             if self.close:
                 connection.close()
@@ -265,27 +266,11 @@ def test_a_lost_share_inside_the_clearance_s_search_is_its_sentence_not_scipy_s(
     assert raised.value.__cause__ is None and raised.value.__suppress_context__
 
 
-class _GreetsOnce(Server):
-    """Greets the first connection as a scheduler does (what check_scheduler reads), then stalls on every other."""
-
-    def _serve(self):
-        first = True
-        while True:
-            try:
-                connection, _ = self.sock.accept()
-            except OSError:
-                return
-            self.connections.append(connection)
-            if first:
-                connection.sendall(dask_greeting())
-                first = False
-
-
 @pytest.mark.slow
 def test_a_scheduler_that_greets_and_then_stalls_is_refused_within_the_documented_time():
     from harness.parallel import SCHEDULER_TIMEOUT_S, dask_client
 
-    server = _GreetsOnce()
+    server = Server(reply=dask_greeting(), once=True)  # the probe's greeting, then a stall
     try:
         def connect():
             with dask_client(server.address, 1):
